@@ -1,0 +1,1 @@
+"""hexrotor_control: math core (no rclpy) and the controller/allocator nodes."""
