@@ -1,0 +1,359 @@
+"""Rigid-body dynamics of the hexrotor with motor lag, fixed-step RK4 (no rclpy).
+
+Equations (paper Sec. IV, written in the ENU world frame and the paper's body axes):
+
+* translation, eq. 52 in ENU:  m r'' = R f_b - m g e_z + f_drag + f_ext
+* rotation, eq. 48/50:        J w' = t_b - w x (J w + h_r) - h_r'
+  with the rotor angular momentum h_r = J_r sum_i s_i v_i n_i (eq. 49, body axes;
+  for the paper's rotors this is J_r (v5 - v2, v1 - v4, v3 - v6)). Fixed pitch:
+  v_i is the actual rotor speed and h_r' follows from the motor-lag rate.
+  Variable pitch: the rotors turn at ``fixed_speed``, so h_r is constant
+  (zero for paired spins) and h_r' = 0.
+* attitude kinematics, eq. 71:  q' = 1/2 q o (0, w)  (written here for x, y, z, w)
+* motor lag (Sec. VIII's 0.1 s motor time constant): c' = (c_cmd - c)/tau,
+  c_cmd clipped to [command_min, command_max]; tau = 0 -> c = c_cmd.
+
+The rotor wrench t_b, f_b is the forward model of ``hexrotor_control.effectiveness``
+(eq. 26 / 39) evaluated at the *actual* rotor state.
+
+Integration: classical RK4 on (r, r', q, w) with the rotor command held over the
+step (zero-order hold). The motor lag is linear with a constant input, so within
+a step it is integrated exactly, c(s) = c_cmd + (c0 - c_cmd) exp(-s/tau), and
+the RK4 stages use c at s = 0, h/2, h (stable for any tau/h). The quaternion is
+renormalised after every step.
+
+Additions that are not in the paper (documented in docs/paper-notes.md): the
+ground plane, drag, wind and gusts, external wrenches, rotor failures, and odometry
+noise (:mod:`hexrotor_sim.disturbances`, :mod:`hexrotor_sim.sim_config`).
+
+Ground model (simple on purpose): a plane at ENU z = ``ground.height``. After each
+step, if the vehicle is at or below it, z is clamped to the plane; if the net
+vertical force (rotors + disturbances - weight, at rest) points down, the vehicle
+*rests*: velocity and body rate are zeroed (infinite static friction, no bounce,
+no tipping). Otherwise it lifts off with its vertical velocity floored at 0.
+A landed vehicle with its motors off therefore stays at z = height, at rest.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hexrotor_control.airframe import Airframe
+from hexrotor_control.effectiveness import constant_wrench, effectiveness_matrix, reaction_matrix
+from hexrotor_sim.disturbances import FailureSchedule, GustModel, OdometryNoise
+from hexrotor_sim.sim_config import (
+    GroundConfig,
+    GustConfig,
+    NoiseConfig,
+    RotorFailure,
+    SimulationConfig,
+    default_simulation_params,
+    simulation_config_from_params,
+)
+from hexrotor_sim.state import (
+    ATTITUDE,
+    BODY_RATE,
+    POSITION,
+    RIGID_BODY_SIZE,
+    VELOCITY,
+    VehicleState,
+    level_quaternion,
+    quaternion_to_matrix,
+)
+
+__all__ = [
+    "Simulator",
+    "VehicleState",
+    "SimulationConfig",
+    "GroundConfig",
+    "GustConfig",
+    "NoiseConfig",
+    "RotorFailure",
+    "default_simulation_params",
+    "simulation_config_from_params",
+    "level_quaternion",
+    "quaternion_to_matrix",
+]
+
+
+class Simulator:
+    """One vehicle: airframe + simulation settings + true state and time.
+
+    ``step(rotor_cmd, dt)`` advances one RK4 step; ``advance(rotor_cmd, duration)``
+    runs equal substeps no longer than ``config.dt``. ``rotor_cmd`` is one command
+    per rotor (rad/s for fixed pitch, rad for variable pitch), held over the step.
+    """
+
+    def __init__(
+        self,
+        airframe: Airframe,
+        config: SimulationConfig | None = None,
+        state: VehicleState | None = None,
+    ) -> None:
+        self.airframe = airframe
+        self.config = config if config is not None else SimulationConfig()
+        m = airframe.rotor_count
+        self._rotor_count = m
+        self._variable_pitch = airframe.rotor_kind == "variable_pitch"
+        self._mass = float(airframe.mass)
+        self._gravity = float(airframe.gravity)
+        self._inertia = np.array(airframe.inertia, dtype=float)
+        self._inertia_inv = np.linalg.inv(self._inertia)
+        self._tau = float(airframe.motor_time_constant)
+        self._command_min = np.asarray(airframe.command_min, dtype=float)
+        self._command_max = np.asarray(airframe.command_max, dtype=float)
+        safe = np.asarray(airframe.safe_command, dtype=float)
+        if safe.size != m:
+            safe = np.zeros(m)
+        self._safe = np.clip(safe, self._command_min, self._command_max)
+        # eq. 26 / 39 forward model, precomputed: w = B a(c) + B_r c^2 + w_0
+        self._effectiveness = effectiveness_matrix(airframe)
+        self._reaction = reaction_matrix(airframe) if self._variable_pitch else None
+        self._constant = constant_wrench(airframe)
+        # eq. 49: h_r = J_r sum_i s_i v_i n_i = H v (body axes)
+        self._momentum_map = float(airframe.rotor_inertia) * (airframe.spins[:, None] * airframe.axes).T
+        self._gyroscopic = airframe.rotor_inertia > 0.0
+        self._constant_momentum = self._momentum_map @ np.full(m, float(airframe.fixed_speed))
+        self._wind = np.asarray(self.config.wind, dtype=float)
+        self._external_force = np.asarray(self.config.external_force, dtype=float)
+        self._external_torque = np.asarray(self.config.external_torque, dtype=float)
+        self._external_force_list = self._external_force.tolist()
+        self._inertia_list = self._inertia.tolist()
+        self._inertia_inv_list = self._inertia_inv.tolist()
+        self._gust = GustModel(self.config.gust)
+        self._noise = OdometryNoise(self.config.noise)
+        self._failures = FailureSchedule(self.config.failures, m)
+        self.reset(state)
+
+    # ------------------------------------------------------------------ state
+    def initial_state(self) -> VehicleState:
+        """At ``initial_position``, level (reference plane horizontal) at ``initial_yaw``, at rest, motors at the safe command."""
+        return VehicleState(
+            position=self.config.initial_position,
+            velocity=np.zeros(3),
+            attitude=level_quaternion(self.airframe.axes, self.config.initial_yaw),
+            body_rate=np.zeros(3),
+            rotor=self._safe.copy(),
+        )
+
+    def reset(self, state: VehicleState | None = None, time: float = 0.0) -> None:
+        """Restart at ``state`` (default :meth:`initial_state`) and ``time``; reseeds gusts and noise."""
+        state = self.initial_state() if state is None else state
+        vector = state.to_vector()
+        if vector.size != RIGID_BODY_SIZE + self._rotor_count:
+            raise ValueError(f"state: expected {self._rotor_count} rotor states, got {vector.size - RIGID_BODY_SIZE}")
+        if not np.all(np.isfinite(vector)):
+            raise ValueError("state: contains NaN or Inf")
+        norm = np.linalg.norm(vector[ATTITUDE])
+        if norm < 1e-9:
+            raise ValueError("state: attitude quaternion has zero norm")
+        vector[ATTITUDE] /= norm
+        self._rigid = vector[:RIGID_BODY_SIZE].copy()
+        self._rotor = vector[RIGID_BODY_SIZE:].copy()
+        self._time = float(time)
+        self._command = self._rotor.copy()
+        self._gust.reset()
+        self._noise.reset()
+        self._on_ground = False
+        self._rotor_wrench = self._wrench(self._rotor)
+        self._applied_wrench = self._rotor_wrench.copy()
+        self._contact()
+
+    @property
+    def state(self) -> VehicleState:
+        """A copy of the true state."""
+        return VehicleState.from_vector(np.concatenate([self._rigid, self._rotor]))
+
+    @property
+    def time(self) -> float:
+        return self._time
+
+    @property
+    def rotor_speeds(self) -> np.ndarray:
+        """Actual rotor states after the motor lag (rad/s, or rad for variable pitch)."""
+        return self._rotor.copy()
+
+    @property
+    def rotor_command(self) -> np.ndarray:
+        """The command of the last step after clipping and failures."""
+        return self._command.copy()
+
+    @property
+    def rotor_wrench(self) -> np.ndarray:
+        """Aerodynamic body wrench [f, t] of the rotors at the end of the last step (eq. 26 / 39)."""
+        return self._rotor_wrench.copy()
+
+    @property
+    def applied_wrench(self) -> np.ndarray:
+        """Body wrench [f, t] at the end of the last step: rotors (incl. the -h_r' motor reaction)
+        plus drag and external disturbances; no gravity, no ground reaction, no inertial terms."""
+        return self._applied_wrench.copy()
+
+    @property
+    def on_ground(self) -> bool:
+        return self._on_ground
+
+    @property
+    def wind(self) -> np.ndarray:
+        """Air velocity (ENU, m/s) used in the next step: constant wind + gust."""
+        return self._wind + self._gust.velocity
+
+    def failed_rotors(self) -> np.ndarray:
+        """Boolean mask of rotors failed at the current time."""
+        return self._failures.failed(self._time)
+
+    def measure(self, state: VehicleState | None = None) -> VehicleState:
+        """Noisy odometry of ``state`` (default: the true state); the true state is unchanged."""
+        return self._noise.measure(self.state if state is None else state)
+
+    # ------------------------------------------------------------- integrate
+    def advance(self, rotor_cmd: np.ndarray, duration: float) -> VehicleState:
+        """Hold ``rotor_cmd`` for ``duration`` s in equal substeps no longer than ``config.dt``."""
+        duration = float(duration)
+        if not math.isfinite(duration) or duration < 0.0:
+            raise ValueError(f"duration: must be finite and non-negative, got {duration}")
+        steps = max(1, math.ceil(duration / self.config.dt - 1e-9)) if duration > 0.0 else 0
+        for _ in range(steps):
+            self.step(rotor_cmd, duration / steps)
+        return self.state
+
+    def step(self, rotor_cmd: np.ndarray, dt: float | None = None) -> VehicleState:
+        """One RK4 step of ``dt`` s (default ``config.dt``) with ``rotor_cmd`` held; returns the new state."""
+        h = self.config.dt if dt is None else float(dt)
+        if not math.isfinite(h) or h <= 0.0:
+            raise ValueError(f"dt: must be positive and finite, got {h}")
+        command = self._clip_command(rotor_cmd)
+        c0 = self._rotor
+        if self._tau > 0.0:  # exact solution of the linear lag c' = (c_cmd - c)/tau over the step
+            c_half = command + (c0 - command) * math.exp(-0.5 * h / self._tau)
+            c_full = command + (c0 - command) * math.exp(-h / self._tau)
+            stages = [self._stage_input(c, (command - c) / self._tau) for c in (c0, c_half, c_full)]
+        else:
+            # tau = 0: the rotors jump; a jump of h_r is an angular impulse on the body,
+            # J dw = -dh_r (eq. 50 integrated over the jump: total angular momentum kept).
+            if self._gyroscopic and not self._variable_pitch:
+                self._rigid[BODY_RATE] -= self._inertia_inv @ (self._momentum_map @ (command - c0))
+            c_half = c_full = command
+            stages = [self._stage_input(command, np.zeros(self._rotor_count))] * 3
+        air = self._wind + self._gust.velocity  # held over the step
+        y = self._rigid
+        k1 = self._derivative(y, stages[0], air)
+        k2 = self._derivative(y + 0.5 * h * k1, stages[1], air)
+        k3 = self._derivative(y + 0.5 * h * k2, stages[1], air)
+        k4 = self._derivative(y + h * k3, stages[2], air)
+        y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        y[ATTITUDE] /= math.sqrt(y[6] * y[6] + y[7] * y[7] + y[8] * y[8] + y[9] * y[9])
+        self._rigid = y
+        self._rotor = c_full
+        self._command = command
+        self._time += h
+        self._gust.advance(h)
+        self._rotor_wrench = stages[2][0].copy()
+        self._applied_wrench = self._disturbed_wrench(stages[2], self.wind)
+        self._contact()
+        return self.state
+
+    # --------------------------------------------------------------- helpers
+    def _clip_command(self, rotor_cmd: np.ndarray) -> np.ndarray:
+        command = np.asarray(rotor_cmd, dtype=float).reshape(-1)
+        if command.size != self._rotor_count:
+            raise ValueError(f"rotor_cmd: expected {self._rotor_count} commands, got {command.size}")
+        if not np.all(np.isfinite(command)):
+            raise ValueError("rotor_cmd: contains NaN or Inf")
+        command = np.clip(command, self._command_min, self._command_max)
+        failed = self._failures.failed(self._time)
+        if failed.any():  # a failed rotor gets the safe command; its speed decays with the lag
+            command = np.where(failed, self._safe, command)
+        return command
+
+    def _wrench(self, rotor: np.ndarray) -> np.ndarray:
+        """Body wrench of the rotors at actual state ``rotor`` (eq. 26 / 39)."""
+        if self._variable_pitch:  # eq. 26: B theta + B_r theta^2 + w_0 (eq. 16, 23)
+            return self._effectiveness @ rotor + self._reaction @ (rotor * rotor) + self._constant
+        return self._effectiveness @ (rotor * np.abs(rotor))  # eq. 39: B v^2 (eq. 35, 37)
+
+    def _stage_input(self, rotor: np.ndarray, rotor_rate: np.ndarray) -> tuple[np.ndarray, list[float]]:
+        """Rotor wrench and the RK4-stage constants [f_b(3), t_b - h_r'(3), h_r(3)] as floats."""
+        wrench = self._wrench(rotor)
+        torque = wrench[3:] + self._external_torque
+        if self._variable_pitch:
+            momentum = self._constant_momentum  # fixed speed: h_r' = 0
+        elif self._gyroscopic:
+            momentum = self._momentum_map @ rotor  # eq. 49
+            torque = torque - self._momentum_map @ rotor_rate  # eq. 50: J_r (v5' - v2', ...) reaction
+        else:
+            momentum = self._constant_momentum  # zero
+        return wrench, np.concatenate([wrench[:3], torque, momentum]).tolist()
+
+    def _derivative(self, y: np.ndarray, stage: tuple[np.ndarray, list[float]], air: np.ndarray) -> np.ndarray:
+        """d/dt (r, r', q, w) with the stage's rotor wrench; scalar Python (3-vectors: faster than numpy)."""
+        _, _, _, vx, vy, vz, x, qy, qz, w, wx, wy, wz = y.tolist()
+        fx, fy, fz, tx, ty, tz, hx, hy, hz = stage[1]
+        # R(q) f_b; 2/|q|^2 makes R exact for the not-quite-unit stage quaternions
+        s = 2.0 / (x * x + qy * qy + qz * qz + w * w)
+        ax = (1.0 - s * (qy * qy + qz * qz)) * fx + s * (x * qy - qz * w) * fy + s * (x * qz + qy * w) * fz
+        ay = s * (x * qy + qz * w) * fx + (1.0 - s * (x * x + qz * qz)) * fy + s * (qy * qz - x * w) * fz
+        az = s * (x * qz - qy * w) * fx + s * (qy * qz + x * w) * fy + (1.0 - s * (x * x + qy * qy)) * fz
+        ex, ey, ez = self._external_force_list
+        ax, ay, az = ax + ex, ay + ey, az + ez
+        drag = self.config.drag
+        if drag > 0.0:  # linear drag on the velocity relative to the air (not in the paper)
+            ax += drag * (air[0] - vx)
+            ay += drag * (air[1] - vy)
+            az += drag * (air[2] - vz)
+        inv_m = 1.0 / self._mass
+        # eq. 52 in ENU: m r'' = R f_b - m g e_z (the paper's eq. 52 is z-down, +m g e_z)
+        ax, ay, az = ax * inv_m, ay * inv_m, az * inv_m - self._gravity
+        # eq. 50: J w' = t_b - h_r' - w x (J w + h_r)   (eq. 48 when J_r = 0)
+        (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = self._inertia_list
+        lx = j00 * wx + j01 * wy + j02 * wz + hx
+        ly = j10 * wx + j11 * wy + j12 * wz + hy
+        lz = j20 * wx + j21 * wy + j22 * wz + hz
+        mx = tx - (wy * lz - wz * ly)
+        my = ty - (wz * lx - wx * lz)
+        mz = tz - (wx * ly - wy * lx)
+        (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = self._inertia_inv_list
+        return np.array(
+            [
+                vx,
+                vy,
+                vz,
+                ax,
+                ay,
+                az,
+                # eq. 71: q' = 1/2 q o (0, w), written for x, y, z, w
+                0.5 * (w * wx + qy * wz - qz * wy),
+                0.5 * (w * wy + qz * wx - x * wz),
+                0.5 * (w * wz + x * wy - qy * wx),
+                -0.5 * (x * wx + qy * wy + qz * wz),
+                i00 * mx + i01 * my + i02 * mz,
+                i10 * mx + i11 * my + i12 * mz,
+                i20 * mx + i21 * my + i22 * mz,
+            ]
+        )
+
+    def _disturbed_wrench(self, stage: tuple[np.ndarray, list[float]], air: np.ndarray) -> np.ndarray:
+        wrench, constants = stage
+        torque = np.asarray(constants[3:6])
+        rotation = quaternion_to_matrix(self._rigid[ATTITUDE])
+        force_world = self._external_force + self.config.drag * (air - self._rigid[VELOCITY])
+        return np.concatenate([wrench[:3] + rotation.T @ force_world, torque])
+
+    def _contact(self) -> None:
+        """Ground plane (not in the paper): clamp, then rest or lift off (module docstring)."""
+        ground = self.config.ground
+        if not ground.enabled or self._rigid[2] > ground.height:
+            self._on_ground = False
+            return
+        self._rigid[2] = ground.height
+        rotation = quaternion_to_matrix(self._rigid[ATTITUDE])
+        at_rest = self.config.drag * self.wind[2]  # drag on a vehicle at rest
+        lift = (rotation @ self._rotor_wrench[:3])[2] + self._external_force[2] + at_rest
+        if lift <= self._mass * self._gravity:
+            self._rigid[VELOCITY] = 0.0
+            self._rigid[BODY_RATE] = 0.0
+            self._on_ground = True
+        else:
+            self._rigid[5] = max(self._rigid[5], 0.0)
+            self._on_ground = False

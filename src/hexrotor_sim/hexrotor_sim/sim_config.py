@@ -1,0 +1,270 @@
+"""Simulation settings: step size, ground plane, disturbances (no rclpy).
+
+Read from flattened ROS 2 parameters under ``simulation.`` (``config/simulation.yaml``,
+section ``simulator:``), so the simulator node (declared parameters) and tools
+(:func:`simulation_config_from_params`) see the same names. Every disturbance is
+off by default. None of this is in the paper: the paper's model (Sec. IV) has
+no drag, wind, sensor noise, ground or failures.
+
+Keys (SI units; defaults in :func:`default_simulation_params`):
+
+``simulation.dt``                      s, RK4 step (default 0.001 = 1 kHz)
+``simulation.ground.enabled``          bool, ground plane on (default true)
+``simulation.ground.height``           m, ENU z of the ground plane (default 0)
+``simulation.drag``                    N/(m/s), linear drag on velocity relative to the air
+``simulation.wind``                    [3] m/s, constant wind, ENU
+``simulation.gust.std``                [3] m/s, stationary std dev of the gust per ENU axis
+``simulation.gust.time_constant``      s, correlation time of the gust (Ornstein-Uhlenbeck)
+``simulation.gust.seed``               int, gust random seed
+``simulation.noise.position``          m, odometry position noise std dev (per axis)
+``simulation.noise.velocity``          m/s, odometry velocity noise std dev (per axis)
+``simulation.noise.attitude``          rad, odometry attitude noise std dev (per body axis)
+``simulation.noise.rate``              rad/s, odometry body-rate noise std dev (per axis)
+``simulation.noise.seed``              int, odometry noise random seed
+``simulation.failure_rotors``          [k] int, rotors that fail, numbered 1..m as in the
+                                       paper; 0 = no failure (ROS 2 parameter files cannot
+                                       hold an empty list, so "none" is ``[0]``)
+``simulation.failure_times``           [k] s, when each listed rotor fails (parallel list)
+``simulation.external_force``          [3] N, constant extra force, ENU (world)
+``simulation.external_torque``         [3] N m, constant extra torque, body axes
+``simulation.initial_position``        [3] m, ENU start position
+``simulation.initial_yaw``             rad, start heading about world up, applied to the
+                                       level attitude (reference plane horizontal)
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+PREFIX = "simulation."
+Vector3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class GroundConfig:
+    """Flat ground at ENU ``z = height`` (not in the paper)."""
+
+    enabled: bool = True
+    height: float = 0.0
+
+
+@dataclass(frozen=True)
+class GustConfig:
+    """Gusting wind: per-axis Ornstein-Uhlenbeck process, zero mean (not in the paper)."""
+
+    std: Vector3 = (0.0, 0.0, 0.0)  # m/s, stationary std dev per ENU axis
+    time_constant: float = 2.0  # s
+    seed: int = 0
+
+    @property
+    def enabled(self) -> bool:
+        return any(s > 0.0 for s in self.std)
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """Odometry noise std devs; applied to measurements only, never to the true state."""
+
+    position: float = 0.0  # m
+    velocity: float = 0.0  # m/s
+    attitude: float = 0.0  # rad, small rotation about each body axis
+    rate: float = 0.0  # rad/s
+    seed: int = 0
+
+    @property
+    def enabled(self) -> bool:
+        return max(self.position, self.velocity, self.attitude, self.rate) > 0.0
+
+
+@dataclass(frozen=True)
+class RotorFailure:
+    """Rotor ``rotor`` (1-based, paper numbering) stops at simulation time ``time`` (s)."""
+
+    rotor: int
+    time: float
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Everything about a simulation run that is not the airframe."""
+
+    dt: float = 0.001  # s, RK4 step
+    ground: GroundConfig = field(default_factory=GroundConfig)
+    drag: float = 0.0  # N/(m/s), world frame, relative to the air
+    wind: Vector3 = (0.0, 0.0, 0.0)  # m/s ENU
+    gust: GustConfig = field(default_factory=GustConfig)
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    failures: tuple[RotorFailure, ...] = ()
+    external_force: Vector3 = (0.0, 0.0, 0.0)  # N, ENU
+    external_torque: Vector3 = (0.0, 0.0, 0.0)  # N m, body axes
+    initial_position: Vector3 = (0.0, 0.0, 0.0)  # m, ENU
+    initial_yaw: float = 0.0  # rad, about world up, from the level attitude
+
+    def __post_init__(self) -> None:
+        _check_positive("dt", self.dt)
+        _check_finite("ground.height", self.ground.height)
+        _check_nonnegative("drag", self.drag)
+        for key in ("wind", "external_force", "external_torque", "initial_position"):
+            for value in getattr(self, key):
+                _check_finite(key, value)
+        for value in self.gust.std:
+            _check_nonnegative("gust.std", value)
+        _check_positive("gust.time_constant", self.gust.time_constant)
+        for key in ("position", "velocity", "attitude", "rate"):
+            _check_nonnegative(f"noise.{key}", getattr(self.noise, key))
+        for failure in self.failures:
+            if failure.rotor < 1:
+                raise ValueError(f"{PREFIX}failure_rotors: rotor numbers start at 1, got {failure.rotor}")
+            _check_nonnegative("failure_times", failure.time)
+        _check_finite("initial_yaw", self.initial_yaw)
+
+
+def _check_finite(key: str, value: float) -> None:
+    if not math.isfinite(value):
+        raise ValueError(f"{PREFIX}{key}: must be finite, got {value}")
+
+
+def _check_nonnegative(key: str, value: float) -> None:
+    _check_finite(key, value)
+    if value < 0.0:
+        raise ValueError(f"{PREFIX}{key}: cannot be negative, got {value}")
+
+
+def _check_positive(key: str, value: float) -> None:
+    _check_finite(key, value)
+    if value <= 0.0:
+        raise ValueError(f"{PREFIX}{key}: must be positive, got {value}")
+
+
+def default_simulation_params() -> dict[str, Any]:
+    """Flattened defaults of every ``simulation.*`` key (what a node declares)."""
+    return {
+        "simulation.dt": 0.001,
+        "simulation.ground.enabled": True,
+        "simulation.ground.height": 0.0,
+        "simulation.drag": 0.0,
+        "simulation.wind": [0.0, 0.0, 0.0],
+        "simulation.gust.std": [0.0, 0.0, 0.0],
+        "simulation.gust.time_constant": 2.0,
+        "simulation.gust.seed": 0,
+        "simulation.noise.position": 0.0,
+        "simulation.noise.velocity": 0.0,
+        "simulation.noise.attitude": 0.0,
+        "simulation.noise.rate": 0.0,
+        "simulation.noise.seed": 0,
+        "simulation.failure_rotors": [0],
+        "simulation.failure_times": [0.0],
+        "simulation.external_force": [0.0, 0.0, 0.0],
+        "simulation.external_torque": [0.0, 0.0, 0.0],
+        "simulation.initial_position": [0.0, 0.0, 0.0],
+        "simulation.initial_yaw": 0.0,
+    }
+
+
+def _get(params: Mapping[str, Any], key: str) -> Any:
+    return params.get(PREFIX + key, default_simulation_params()[PREFIX + key])
+
+
+def _number(params: Mapping[str, Any], key: str) -> float:
+    value = _get(params, key)
+    if isinstance(value, bool):
+        raise ValueError(f"{PREFIX}{key}: expected a number, got {value!r}")
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{PREFIX}{key}: expected a number, got {value!r}") from None
+    _check_finite(key, number)
+    return number
+
+
+def _numbers(params: Mapping[str, Any], key: str, length: int | None = None) -> list[float]:
+    value = _get(params, key)
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and length is not None:
+        value = [value] * length  # a scalar broadcasts to every axis
+    if isinstance(value, (str, bytes, bool)) or not hasattr(value, "__iter__"):
+        raise ValueError(f"{PREFIX}{key}: expected a list of numbers, got {value!r}")
+    numbers: list[float] = []
+    for item in value:
+        if isinstance(item, bool):
+            raise ValueError(f"{PREFIX}{key}: expected a list of numbers, got {value!r}")
+        try:
+            numbers.append(float(item))
+        except (TypeError, ValueError):
+            raise ValueError(f"{PREFIX}{key}: expected a list of numbers, got {value!r}") from None
+        _check_finite(key, numbers[-1])
+    if length is not None and len(numbers) != length:
+        raise ValueError(f"{PREFIX}{key}: expected {length} numbers, got {len(numbers)}")
+    return numbers
+
+
+def _vector3(params: Mapping[str, Any], key: str) -> Vector3:
+    x, y, z = _numbers(params, key, 3)
+    return (x, y, z)
+
+
+def _integer(params: Mapping[str, Any], key: str) -> int:
+    value = _get(params, key)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not float(value).is_integer():
+        raise ValueError(f"{PREFIX}{key}: expected an integer, got {value!r}")
+    if value < 0:
+        raise ValueError(f"{PREFIX}{key}: cannot be negative, got {value!r}")
+    return int(value)
+
+
+def _boolean(params: Mapping[str, Any], key: str) -> bool:
+    value = _get(params, key)
+    if not isinstance(value, bool):
+        raise ValueError(f"{PREFIX}{key}: expected true or false, got {value!r}")
+    return value
+
+
+def _failures(params: Mapping[str, Any]) -> tuple[RotorFailure, ...]:
+    rotors = _numbers(params, "failure_rotors")
+    times = _numbers(params, "failure_times")
+    if len(rotors) != len(times):
+        raise ValueError(
+            f"{PREFIX}failure_rotors: {len(rotors)} entries but {PREFIX}failure_times has {len(times)}"
+        )
+    failures = []
+    for rotor, time in zip(rotors, times):
+        if not rotor.is_integer() or rotor < 0:
+            raise ValueError(f"{PREFIX}failure_rotors: expected rotor numbers 1..m (0 = none), got {rotor}")
+        _check_nonnegative("failure_times", time)
+        if rotor > 0:
+            failures.append(RotorFailure(rotor=int(rotor), time=time))
+    return tuple(failures)
+
+
+def simulation_config_from_params(params: Mapping[str, Any]) -> SimulationConfig:
+    """Build a :class:`SimulationConfig` from flattened ``simulation.*`` parameters.
+
+    Missing keys take their defaults; NaN/Inf, negative (where meaningless) or
+    malformed values raise ``ValueError`` naming the key. Other keys are ignored.
+    """
+    return SimulationConfig(
+        dt=_number(params, "dt"),
+        ground=GroundConfig(
+            enabled=_boolean(params, "ground.enabled"),
+            height=_number(params, "ground.height"),
+        ),
+        drag=_number(params, "drag"),
+        wind=_vector3(params, "wind"),
+        gust=GustConfig(
+            std=_vector3(params, "gust.std"),
+            time_constant=_number(params, "gust.time_constant"),
+            seed=_integer(params, "gust.seed"),
+        ),
+        noise=NoiseConfig(
+            position=_number(params, "noise.position"),
+            velocity=_number(params, "noise.velocity"),
+            attitude=_number(params, "noise.attitude"),
+            rate=_number(params, "noise.rate"),
+            seed=_integer(params, "noise.seed"),
+        ),
+        failures=_failures(params),
+        external_force=_vector3(params, "external_force"),
+        external_torque=_vector3(params, "external_torque"),
+        initial_position=_vector3(params, "initial_position"),
+        initial_yaw=_number(params, "initial_yaw"),
+    )

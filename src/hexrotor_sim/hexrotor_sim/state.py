@@ -1,0 +1,111 @@
+"""Vehicle state of the simulator and the quaternion helpers it needs (no rclpy).
+
+Conventions (docs/DESIGN.md): world = ROS ENU (z up); body = the paper's body
+axes (base_link); quaternion x, y, z, w (scipy order), body -> world; body rate
+in body axes. Flat vector layout (:meth:`VehicleState.to_vector`):
+``[position(3), velocity(3), attitude(4), body_rate(3), rotor(m)]``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+POSITION = slice(0, 3)
+VELOCITY = slice(3, 6)
+ATTITUDE = slice(6, 10)
+BODY_RATE = slice(10, 13)
+RIGID_BODY_SIZE = 13
+
+
+@dataclass
+class VehicleState:
+    """True (or measured) state of the vehicle.
+
+    ``rotor`` is the *actual* rotor state after the motor lag: rotor speed in
+    rad/s (fixed pitch) or collective pitch in rad (variable pitch).
+    """
+
+    position: np.ndarray  # (3,) m, ENU
+    velocity: np.ndarray  # (3,) m/s, ENU
+    attitude: np.ndarray  # (4,) unit quaternion x, y, z, w, body -> world
+    body_rate: np.ndarray  # (3,) rad/s, body axes
+    rotor: np.ndarray  # (m,) rad/s or rad
+
+    def __post_init__(self) -> None:
+        self.position = np.array(self.position, dtype=float).reshape(3)
+        self.velocity = np.array(self.velocity, dtype=float).reshape(3)
+        self.attitude = np.array(self.attitude, dtype=float).reshape(4)
+        self.body_rate = np.array(self.body_rate, dtype=float).reshape(3)
+        self.rotor = np.array(self.rotor, dtype=float).reshape(-1)
+
+    def to_vector(self) -> np.ndarray:
+        return np.concatenate([self.position, self.velocity, self.attitude, self.body_rate, self.rotor])
+
+    @classmethod
+    def from_vector(cls, vector: np.ndarray) -> "VehicleState":
+        vector = np.asarray(vector, dtype=float)
+        return cls(
+            position=vector[POSITION],
+            velocity=vector[VELOCITY],
+            attitude=vector[ATTITUDE],
+            body_rate=vector[BODY_RATE],
+            rotor=vector[RIGID_BODY_SIZE:],
+        )
+
+    def copy(self) -> "VehicleState":
+        return VehicleState.from_vector(self.to_vector())
+
+    @property
+    def rotation_matrix(self) -> np.ndarray:
+        """R mapping body vectors to world (ENU) vectors."""
+        return quaternion_to_matrix(self.attitude)
+
+
+def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a quaternion x, y, z, w (normalised here)."""
+    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array(
+        [
+            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
+            [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
+            [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
+        ]
+    )
+
+
+def level_quaternion(axes: np.ndarray, yaw: float = 0.0) -> np.ndarray:
+    """Level attitude: the reference-plane normal (sum of rotor axes) points up (ENU z).
+
+    The shortest rotation taking the normal n (body) to e_z, then a rotation by
+    ``yaw`` about world up (equivalently about n in body axes). For the paper's
+    vehicle n = (x + y + z)/sqrt(3). Returned as x, y, z, w.
+    """
+    normal = np.asarray(axes, dtype=float).sum(axis=0)
+    if np.linalg.norm(normal) < 1e-9:
+        normal = np.array([0.0, 0.0, 1.0])
+    normal = normal / np.linalg.norm(normal)
+    up = np.array([0.0, 0.0, 1.0])
+    axis = np.cross(normal, up)
+    s, c = np.linalg.norm(axis), float(normal @ up)
+    if s < 1e-12:
+        level = np.array([0.0, 0.0, 0.0, 1.0]) if c > 0 else np.array([1.0, 0.0, 0.0, 0.0])
+    else:
+        half = 0.5 * np.arctan2(s, c)
+        level = np.concatenate([axis / s * np.sin(half), [np.cos(half)]])
+    heading = np.array([0.0, 0.0, np.sin(0.5 * yaw), np.cos(0.5 * yaw)])
+    return quaternion_multiply(heading, level)
+
+
+def quaternion_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton product p * q of quaternions x, y, z, w (apply q, then p)."""
+    px, py, pz, pw = p
+    qx, qy, qz, qw = q
+    return np.array(
+        [
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw,
+            pw * qw - px * qx - py * qy - pz * qz,
+        ]
+    )
