@@ -133,10 +133,16 @@ def airframe_from_params(params: Mapping[str, Any]) -> Airframe:
     for key in ("thrust_coefficient", "torque_coefficient"):
         if _scalar(params, key) <= 0.0:
             raise AirframeError(f"airframe.{key}: must be positive")
-    for key in ("motor_time_constant", "rotor_inertia"):
+    for key in ("motor_time_constant", "rotor_inertia", "torque_offset"):
         if _scalar(params, key, 0.0) < 0.0:
             raise AirframeError(f"airframe.{key}: cannot be negative")
-    return Airframe(
+    if _scalar(params, "gravity", 9.81) <= 0.0:
+        raise AirframeError("airframe.gravity: must be positive")
+    if np.any(safe < command_min) or np.any(safe > command_max):
+        raise AirframeError("airframe.safe_command: must lie within airframe.command_min..command_max")
+    if kind == "variable_pitch" and _scalar(params, "fixed_speed", 0.0) <= 0.0:
+        raise AirframeError("airframe.fixed_speed: a variable-pitch rotor needs a positive fixed speed")
+    airframe = Airframe(
         name=str(params.get(PREFIX + "name", "unnamed")),
         mass=mass,
         gravity=_scalar(params, "gravity", 9.81),
@@ -155,6 +161,22 @@ def airframe_from_params(params: Mapping[str, Any]) -> Airframe:
         fixed_speed=_scalar(params, "fixed_speed", 0.0),
         safe_command=safe,
     )
+    _check_full_rank(airframe)
+    return airframe
+
+
+def _check_full_rank(airframe: Airframe) -> None:
+    """Reject a layout whose effectiveness matrix cannot make every wrench (eq. 43 needs B^-1)."""
+    from hexrotor_control.effectiveness import effectiveness_matrix  # lazy: effectiveness imports us
+
+    matrix = effectiveness_matrix(airframe)
+    singular = np.linalg.svd(matrix, compute_uv=False)
+    if singular[-1] <= 1e-9 * singular[0]:
+        rank = int(np.sum(singular > 1e-9 * singular[0]))
+        raise AirframeError(
+            f"airframe.rotor_axes: with these rotor_positions/rotor_spins the effectiveness matrix "
+            f"is singular (rank {rank} < 6): not every force and torque can be produced"
+        )
 
 
 def load_airframe(path: str | Path) -> Airframe:
