@@ -54,7 +54,6 @@ from hexrotor_sim.sim_config import (
 from hexrotor_sim.state import (
     ATTITUDE,
     BODY_RATE,
-    POSITION,
     RIGID_BODY_SIZE,
     VELOCITY,
     VehicleState,

@@ -1,0 +1,30 @@
+# Simulator settings (hexrotor_sim): the dynamics core reads these via
+# hexrotor_sim.sim_config.simulation_config_from_params; the simulator node declares them.
+# Every disturbance is off by default. None of the disturbances, the ground plane or the
+# failures are in the paper (Sec. IV models an ideal vehicle in free space).
+# ROS 2 parameter files cannot hold empty lists, so "no failures" is failure_rotors: [0].
+simulator:
+  ros__parameters:
+    simulation:
+      dt: 0.001                          # s, fixed RK4 step (1 kHz)
+      ground:
+        enabled: true                    # flat ground plane; the vehicle rests on it
+        height: 0.0                      # m, ENU z of the ground
+      drag: 0.0                          # N/(m/s), linear drag on velocity relative to the air
+      wind: [0.0, 0.0, 0.0]              # m/s, constant wind, ENU
+      gust:
+        std: [0.0, 0.0, 0.0]             # m/s, stationary gust std dev per ENU axis (0 = off)
+        time_constant: 2.0               # s, gust correlation time (Ornstein-Uhlenbeck)
+        seed: 0                          # gust random seed (deterministic runs)
+      noise:                             # odometry noise std devs (measurements only)
+        position: 0.0                    # m, per axis
+        velocity: 0.0                    # m/s, per axis
+        attitude: 0.0                    # rad, small rotation per body axis
+        rate: 0.0                        # rad/s, per body axis
+        seed: 0                          # noise random seed
+      failure_rotors: [0]                # rotors 1..m (paper numbering) that fail; 0 = none
+      failure_times: [0.0]               # s, when each listed rotor fails (parallel list)
+      external_force: [0.0, 0.0, 0.0]    # N, constant extra force, ENU
+      external_torque: [0.0, 0.0, 0.0]   # N m, constant extra torque, body axes
+      initial_position: [0.0, 0.0, 0.0]  # m, ENU start position (on the ground)
+      initial_yaw: 0.0                   # rad, heading about world up from the level attitude
