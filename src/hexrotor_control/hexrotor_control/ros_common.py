@@ -1,0 +1,99 @@
+"""ROS-side plumbing shared by every node: parameters from config files, QoS, executor, main.
+
+Parameters: a node declares its parameters with defaults read from the shipped config files
+(``config/airframes/paper_hexrotor.yaml`` for ``airframe.*``, ``config/control.yaml`` etc. for
+the node's own section), so the files are the one source of truth; ``--params-file`` and
+``-p`` override them as usual.
+"""
+from __future__ import annotations
+
+import sys
+from typing import Any, Callable, Mapping
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy,
+                       qos_profile_sensor_data)
+
+from hexrotor_control.airframe import Airframe, airframe_from_params
+from hexrotor_control.config_paths import config_dir, default_airframe_path
+from hexrotor_control.params_file import read_params_file
+
+# High-rate streams (odom, force_cmd, torque_cmd, rotor_cmd): best effort, shallow.
+SENSOR_QOS: QoSProfile = qos_profile_sensor_data
+# Setpoints: reliable + transient-local, so a setpoint published before the node starts (or
+# once from the command line) is still delivered.
+SETPOINT_QOS = QoSProfile(depth=1, history=QoSHistoryPolicy.KEEP_LAST,
+                          reliability=QoSReliabilityPolicy.RELIABLE,
+                          durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+# Status streams: reliable, volatile.
+STATUS_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
+
+
+def config_defaults(file_name: str, node_name: str) -> dict[str, Any]:
+    """Flattened parameters of ``config/<file_name>`` that apply to ``node_name``."""
+    return read_params_file(config_dir() / file_name, node_name)
+
+
+def declare_from_defaults(node: Node, defaults: Mapping[str, Any]) -> dict[str, Any]:
+    """Declare each default as a parameter and return the values in force.
+
+    Dynamic typing lets a user's file say ``[0, 0, 0]`` where the default is ``[0.0, 0.0, 0.0]``;
+    the core validates the values (and names the bad one) when it builds its objects.
+    """
+    descriptor = ParameterDescriptor(dynamic_typing=True)
+    return {name: node.declare_parameter(name, default, descriptor).value
+            for name, default in defaults.items()}
+
+
+# Keys an airframe may have beyond those of the default (fixed-pitch) airframe file.
+_OPTIONAL_AIRFRAME_DEFAULTS: dict[str, Any] = {
+    "airframe.torque_offset": 0.0,
+    "airframe.fixed_speed": 0.0,
+    "airframe.rotor_inertia": 0.0,
+    "airframe.motor_time_constant": 0.0,
+}
+
+
+def declare_airframe(node: Node) -> Airframe:
+    """Declare ``airframe.*`` (defaults: the default airframe file) and build the Airframe."""
+    defaults = dict(_OPTIONAL_AIRFRAME_DEFAULTS)
+    defaults.update((k, v) for k, v in read_params_file(default_airframe_path()).items()
+                    if k.startswith("airframe."))
+    return airframe_from_params(declare_from_defaults(node, defaults))
+
+
+def node_main(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """Run one node until Ctrl-C/SIGTERM; EventsExecutor when available (DESIGN.md figures)."""
+    rclpy.init(args=args if args is not None else sys.argv)
+    node = None
+    status = 0
+    try:
+        node = node_factory()
+        try:
+            from rclpy.experimental import EventsExecutor
+
+            executor = EventsExecutor()
+        except ImportError:  # pragma: no cover - older rclpy
+            from rclpy.executors import SingleThreadedExecutor
+
+            executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except KeyboardInterrupt:
+        pass
+    except (ValueError, OSError) as exc:  # bad configuration: say so, no traceback
+        print(f"{getattr(node, 'get_name', lambda: 'node')()}: {exc}", file=sys.stderr)
+        status = 2
+    except rclpy.executors.ExternalShutdownException:
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+def set_parameters_result(successful: bool, reason: str = "") -> SetParametersResult:
+    return SetParametersResult(successful=successful, reason=reason)
