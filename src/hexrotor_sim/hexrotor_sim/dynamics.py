@@ -249,7 +249,7 @@ class Simulator:
         self._time += h
         self._gust.advance(h)
         self._rotor_wrench = stages[2][0].copy()
-        self._applied_wrench = self._disturbed_wrench(stages[2], self.wind)
+        self._applied_wrench = self._disturbed_wrench(stages[2], air)
         self._contact()
         return self.state
 
