@@ -34,6 +34,9 @@ setup(
     entry_points={
         "console_scripts": [
             "hexrotor = hexrotor_control.cli:main",
+            "position_controller = hexrotor_control.position_controller_node:main",
+            "attitude_controller = hexrotor_control.attitude_controller_node:main",
+            "allocator = hexrotor_control.allocator_node:main",
         ],
     },
 )

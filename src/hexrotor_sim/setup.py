@@ -21,6 +21,8 @@ setup(
     description="hexrotor dynamics core and simulator node",
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [],
+        "console_scripts": [
+            "simulator = hexrotor_sim.simulator_node:main",
+        ],
     },
 )

@@ -13,15 +13,18 @@ from typing import Any, Callable, Mapping
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
-from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy,
-                       qos_profile_sensor_data)
+from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy)
 
 from hexrotor_control.airframe import Airframe, airframe_from_params
 from hexrotor_control.config_paths import config_dir, default_airframe_path
 from hexrotor_control.params_file import read_params_file
 
-# High-rate streams (odom, force_cmd, torque_cmd, rotor_cmd): best effort, shallow.
-SENSOR_QOS: QoSProfile = qos_profile_sensor_data
+# High-rate streams (odom, force_cmd, torque_cmd, rotor_cmd): reliable, keep-last 5, volatile.
+# Reliable (not the sensor-data best effort) so the lockstep simulation never loses a sample;
+# a best-effort subscriber (e.g. a plotting tool) is still compatible with these publishers.
+STREAM_QOS = QoSProfile(depth=5, history=QoSHistoryPolicy.KEEP_LAST,
+                        reliability=QoSReliabilityPolicy.RELIABLE,
+                        durability=QoSDurabilityPolicy.VOLATILE)
 # Setpoints: reliable + transient-local, so a setpoint published before the node starts (or
 # once from the command line) is still delivered.
 SETPOINT_QOS = QoSProfile(depth=1, history=QoSHistoryPolicy.KEEP_LAST,

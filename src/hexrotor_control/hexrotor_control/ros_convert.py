@@ -16,7 +16,7 @@ from nav_msgs.msg import Odometry
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from hexrotor_control.frames import quat_multiply
-from hexrotor_control.state import Odom
+from hexrotor_control.control import VehicleState
 
 WORLD_FRAME = "odom"
 BODY_FRAME = "base_link"
@@ -71,28 +71,30 @@ def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     return p[:3]
 
 
-def odom_from_msg(msg: Odometry) -> Odom:
-    """Validated odometry; linear velocity rotated from base_link (REP-105) to world."""
+def odom_from_msg(msg: Odometry) -> tuple[int, VehicleState]:
+    """(stamp_ns, validated state); linear velocity rotated from base_link (REP-105) to world."""
     position = _finite("odom position", np.array([msg.pose.pose.position.x, msg.pose.pose.position.y,
                                                    msg.pose.pose.position.z]))
     attitude = unit_quaternion("odom orientation", quaternion(msg.pose.pose.orientation))
     velocity_body = _finite("odom linear velocity", vector(msg.twist.twist.linear))
     rate = _finite("odom angular velocity", vector(msg.twist.twist.angular))
-    return Odom(stamp_ns=stamp_ns(msg.header.stamp), position=position,
-                velocity=rotate(attitude, velocity_body), attitude=attitude, body_rate=rate)
+    state = VehicleState(position=position, velocity=rotate(attitude, velocity_body),
+                         attitude=attitude, angular_velocity=rate)
+    return stamp_ns(msg.header.stamp), state
 
 
-def odom_to_msg(odom: Odom, msg: Odometry | None = None) -> Odometry:
+def odom_to_msg(ns: int, state: VehicleState, msg: Odometry | None = None) -> Odometry:
+    """Odometry in ``odom`` (ENU) with twist in ``base_link`` (REP-105)."""
     msg = msg or Odometry()
-    set_stamp(msg.header, odom.stamp_ns)
+    set_stamp(msg.header, ns)
     msg.header.frame_id = WORLD_FRAME
     msg.child_frame_id = BODY_FRAME
     p = msg.pose.pose.position
-    p.x, p.y, p.z = (float(v) for v in odom.position)
-    fill_quaternion(msg.pose.pose.orientation, odom.attitude)
-    conj = odom.attitude * np.array([-1, -1, -1, 1.0])
-    fill_vector(msg.twist.twist.linear, rotate(conj, odom.velocity))  # REP-105: body axes
-    fill_vector(msg.twist.twist.angular, odom.body_rate)
+    p.x, p.y, p.z = (float(v) for v in state.position)
+    fill_quaternion(msg.pose.pose.orientation, state.attitude)
+    conjugate = np.asarray(state.attitude) * np.array([-1, -1, -1, 1.0])
+    fill_vector(msg.twist.twist.linear, rotate(conjugate, np.asarray(state.velocity)))
+    fill_vector(msg.twist.twist.angular, state.angular_velocity)
     return msg
 
 
