@@ -1,0 +1,158 @@
+"""The control chain in one process, without ROS: the same calls the nodes make, in order.
+
+Each control period (one odometry sample): position controller (eq. 53) -> world force;
+attitude controller (eq. 55/58/59, optionally behind the feasibility-aware slew) -> body
+torque; allocator (eq. 43: body force = R^T f0) -> rotor commands; the simulator holds them
+for one period. This is what the lockstep node chain computes, so tests and tuning can run
+here in a fraction of the time, and the node chain can be checked against it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from hexrotor_control.airframe import Airframe
+from hexrotor_control.allocation import Allocator
+from hexrotor_control.attitude_reference import AttitudeSlew, SlewLimits
+from hexrotor_control.control import (AttitudeController, AttitudeGains, AttitudeReference, PositionController,
+                                      PositionGains, PositionReference, VehicleState as ControlState)
+from hexrotor_sim.dynamics import Simulator
+from hexrotor_sim.sim_config import SimulationConfig
+from hexrotor_sim.state import VehicleState, quaternion_to_matrix
+
+
+@dataclass(frozen=True)
+class Setpoint:
+    """From ``time`` on: desired position (world) and attitude (x,y,z,w, body -> world)."""
+
+    time: float
+    position: np.ndarray
+    attitude: np.ndarray
+
+
+@dataclass(frozen=True)
+class LoopSettings:
+    control_rate: float = 200.0  # Hz: odometry rate = one control period
+    allocation_method: str = "auto"  # auto | exact (clipped eq. 43) | prioritized
+    attitude_reference: str = "step"  # step (the paper) | slew (feasibility-aware)
+    slew_limits: SlewLimits = field(default_factory=SlewLimits)
+    position_gains: PositionGains = field(default_factory=PositionGains)
+    attitude_gains: AttitudeGains = field(default_factory=AttitudeGains)
+
+
+@dataclass
+class Trace:
+    """One row per control period (the odometry sample and what the chain answered)."""
+
+    time: list[float] = field(default_factory=list)
+    position: list[np.ndarray] = field(default_factory=list)
+    velocity: list[np.ndarray] = field(default_factory=list)
+    attitude: list[np.ndarray] = field(default_factory=list)
+    body_rate: list[np.ndarray] = field(default_factory=list)
+    rotor: list[np.ndarray] = field(default_factory=list)  # actual (after the motor lag)
+    rotor_cmd: list[np.ndarray] = field(default_factory=list)
+    attitude_reference: list[np.ndarray] = field(default_factory=list)
+    feasible: list[bool] = field(default_factory=list)
+    method: list[str] = field(default_factory=list)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {name: np.asarray(getattr(self, name)) for name in self.__dataclass_fields__}
+
+
+def hover_state(airframe: Airframe, position: np.ndarray, attitude: np.ndarray) -> VehicleState:
+    """At rest at ``position``/``attitude`` with the rotors already at the hover commands."""
+    body_force = quaternion_to_matrix(attitude).T @ np.array([0.0, 0.0, airframe.weight])
+    hover = Allocator(airframe).allocate(np.concatenate([body_force, np.zeros(3)]))
+    if not hover.feasible:
+        raise ValueError("hover is not feasible at that attitude within the rotor limits")
+    return VehicleState(position=position, velocity=np.zeros(3), attitude=attitude,
+                        body_rate=np.zeros(3), rotor=hover.commands)
+
+
+class ControlChain:
+    """Position controller + attitude controller (+ slew) + allocator, one call per sample."""
+
+    def __init__(self, airframe: Airframe, settings: LoopSettings) -> None:
+        self.settings = settings
+        self.position_controller = PositionController.from_airframe(airframe, settings.position_gains)
+        self.attitude_controller = AttitudeController.from_airframe(airframe, settings.attitude_gains)
+        self.allocator = Allocator(airframe)
+        self.slew = AttitudeSlew(settings.slew_limits) if settings.attitude_reference == "slew" else None
+        self._target: np.ndarray | None = None
+        self.last_reference: AttitudeReference | None = None
+
+    def start(self, t: float, attitude: np.ndarray) -> None:
+        if self.slew is not None:
+            self.slew.reset(t, attitude)
+
+    def update(self, t: float, state: ControlState, setpoint: Setpoint):
+        position_ref = PositionReference(position=setpoint.position)
+        if self.slew is not None:
+            if self._target is None or not np.array_equal(self._target, setpoint.attitude):
+                self.slew.set_target(t, setpoint.attitude)
+                self._target = setpoint.attitude
+            attitude_ref = self.slew.sample(t)
+        else:
+            attitude_ref = AttitudeReference(attitude=setpoint.attitude)
+        self.last_reference = attitude_ref
+        force_world = self.position_controller.update(t, state, position_ref).force  # eq. 53
+        torque = self.attitude_controller.update(t, state, attitude_ref).torque  # eq. 55
+        rotation = quaternion_to_matrix(state.attitude)
+        body_force = rotation.T @ force_world  # eq. 43: R^T f0
+        up_body = rotation.T @ np.array([0.0, 0.0, 1.0])  # the weight-holding direction
+        return self.allocator.allocate(np.concatenate([body_force, torque]), up=up_body,
+                                       method=self.settings.allocation_method)
+
+
+def fly(airframe: Airframe, setpoints: list[Setpoint] | Callable[[float], Setpoint], duration: float,
+        settings: LoopSettings | None = None, sim_config: SimulationConfig | None = None,
+        initial: VehicleState | None = None) -> Trace:
+    """Fly ``setpoints`` (a schedule, or a function of time) for ``duration`` seconds."""
+    settings = settings or LoopSettings()
+    simulator = Simulator(airframe, sim_config, initial)
+    chain = ControlChain(airframe, settings)
+    period = 1.0 / settings.control_rate
+    schedule = setpoints if callable(setpoints) else _schedule(setpoints)
+    trace = Trace()
+    steps = int(round(duration * settings.control_rate))
+    chain.start(0.0, simulator.state.attitude)
+    for k in range(steps + 1):
+        t = k * period
+        measured = simulator.measure()
+        state = ControlState(position=measured.position, velocity=measured.velocity,
+                             attitude=measured.attitude, angular_velocity=measured.body_rate)
+        result = chain.update(t, state, schedule(t))
+        _record(trace, t, measured, result, chain.last_reference)
+        if k < steps:
+            simulator.advance(result.commands, period)
+    return trace
+
+
+def _schedule(setpoints: list[Setpoint]) -> Callable[[float], Setpoint]:
+    ordered = sorted(setpoints, key=lambda s: s.time)
+    if not ordered:
+        raise ValueError("setpoints: need at least one")
+
+    def at(t: float) -> Setpoint:
+        active = ordered[0]
+        for setpoint in ordered:
+            if setpoint.time <= t + 1e-12:
+                active = setpoint
+        return active
+
+    return at
+
+
+def _record(trace: Trace, t: float, state: VehicleState, result, reference: AttitudeReference | None) -> None:
+    trace.time.append(t)
+    trace.position.append(state.position.copy())
+    trace.velocity.append(state.velocity.copy())
+    trace.attitude.append(state.attitude.copy())
+    trace.body_rate.append(state.body_rate.copy())
+    trace.rotor.append(state.rotor.copy())
+    trace.rotor_cmd.append(np.asarray(result.commands, dtype=float).copy())
+    trace.attitude_reference.append(np.asarray(reference.attitude if reference else state.attitude).copy())
+    trace.feasible.append(bool(result.feasible))
+    trace.method.append(str(result.method))
