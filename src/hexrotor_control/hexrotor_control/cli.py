@@ -102,6 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
 # Subcommand modules, each with ``register(subparsers)``; handlers return an exit status.
 _PLUGIN_MODULES: tuple[str, ...] = (
     "hexrotor_control.cli_math",
+    "hexrotor_control.cli_up",
 )
 
 
