@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hexrotor_control.frames import level_attitude, quat_multiply as quaternion_multiply, reference_plane_normal
+
 POSITION = slice(0, 3)
 VELOCITY = slice(3, 6)
 ATTITUDE = slice(6, 10)
@@ -75,37 +77,5 @@ def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
 
 
 def level_quaternion(axes: np.ndarray, yaw: float = 0.0) -> np.ndarray:
-    """Level attitude: the reference-plane normal (sum of rotor axes) points up (ENU z).
-
-    The shortest rotation taking the normal n (body) to e_z, then a rotation by
-    ``yaw`` about world up (equivalently about n in body axes). For the paper's
-    vehicle n = (x + y + z)/sqrt(3). Returned as x, y, z, w.
-    """
-    normal = np.asarray(axes, dtype=float).sum(axis=0)
-    if np.linalg.norm(normal) < 1e-9:
-        normal = np.array([0.0, 0.0, 1.0])
-    normal = normal / np.linalg.norm(normal)
-    up = np.array([0.0, 0.0, 1.0])
-    axis = np.cross(normal, up)
-    s, c = np.linalg.norm(axis), float(normal @ up)
-    if s < 1e-12:
-        level = np.array([0.0, 0.0, 0.0, 1.0]) if c > 0 else np.array([1.0, 0.0, 0.0, 0.0])
-    else:
-        half = 0.5 * np.arctan2(s, c)
-        level = np.concatenate([axis / s * np.sin(half), [np.cos(half)]])
-    heading = np.array([0.0, 0.0, np.sin(0.5 * yaw), np.cos(0.5 * yaw)])
-    return quaternion_multiply(heading, level)
-
-
-def quaternion_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Hamilton product p * q of quaternions x, y, z, w (apply q, then p)."""
-    px, py, pz, pw = p
-    qx, qy, qz, qw = q
-    return np.array(
-        [
-            pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw,
-            pw * qw - px * qx - py * qy - pz * qz,
-        ]
-    )
+    """Level attitude (reference plane normal up, then ``yaw`` about world up): frames.level_attitude."""
+    return level_attitude(yaw, reference_plane_normal(np.asarray(axes, dtype=float)))
