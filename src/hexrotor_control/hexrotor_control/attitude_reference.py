@@ -107,7 +107,7 @@ class TrapezoidProfile:
 
     def sample(self, tau: float) -> tuple[float, float, float]:
         """(s, s', s'') at time ``tau`` after the start (held at the end, clamped before it)."""
-        if tau >= self.duration:
+        if tau >= self.duration or not self._knots:
             return self.distance, 0.0, 0.0
         tau = max(tau, 0.0)
         index = len(self._knots) - 1
