@@ -32,7 +32,7 @@ from hexrotor_control.control import (
     reference_from_quaternion_trajectory,
     validate_gain,
 )
-from hexrotor_control.metrics import fit_second_order, step_metrics
+from hexrotor_control.metrics import fit_second_order, second_order_from_peak, step_metrics
 
 SETTINGS = settings(deadline=None, derandomize=True, max_examples=40)
 MASS, G = 5.006, 9.81
@@ -181,8 +181,7 @@ def simulate_rigid_body(controller: AttitudeController, reference_fn, q0: np.nda
         rate_error = w - reference_fn(t).angular_velocity
         return np.concatenate([quaternion_rate(q, w), dw, dtorque, [rate_error @ rate_error]])
 
-    torque0 = controller.update(0.0, VehicleState(attitude=q0, angular_velocity=w0), reference_fn(0.0)).torque
-    x0 = np.concatenate([q0, w0, torque0, [0.0]])  # last state: int |w - w_d|^2 dt
+    x0 = np.concatenate([q0, w0, np.zeros(3), [0.0]])  # lagged torque starts at 0 (at rest before t = 0)
     return solve_ivp(rhs, (0.0, t_end), x0, t_eval=t_eval, rtol=1e-10, atol=1e-12, max_step=0.02)
 
 
@@ -322,6 +321,23 @@ def test_step_without_slew_overshoots_about_48_percent_with_lag() -> None:
     progress = [(Rotation.from_quat(q_start).inv() * Rotation.from_quat(sol.y[:4, k])).as_rotvec() @ rotvec / angle**2 for k in range(t.size)]
     overshoot = max(progress) - 1.0
     assert 0.44 < overshoot < 0.50
+
+
+def test_paper_attitude_numbers_are_a_classical_reading_of_the_lagged_step() -> None:
+    """Sec. VIII.C reports zeta 0.25, omega_n 1.85. Overshoot + peak time of the yaw (pi/4) channel of the
+    full nonlinear step with the 0.1 s lag read 0.235 / 1.90; the dominant pair is 0.217 / 2.08."""
+    q_start = frames.level_attitude(0.0)
+    euler = [math.pi / 8, 0.0, math.pi / 4]
+    target = (Rotation.from_quat(q_start) * Rotation.from_euler("XYZ", euler)).as_quat()
+    t = np.linspace(0.0, 20.0, 4001)
+    sol = simulate_rigid_body(AttitudeController(J), lambda _t: AttitudeReference(attitude=target), q_start, np.zeros(3), 20.0, t_eval=t, lag=0.1)
+    relative = Rotation.from_quat(q_start).inv() * Rotation.from_quat(sol.y[:4].T)
+    yaw = relative.as_euler("XYZ")[:, 2]
+    m = step_metrics(t, yaw, 0.0, euler[2])
+    zeta, wn = second_order_from_peak(m.overshoot, m.peak_time)
+    assert 0.23 < zeta < 0.24 and 1.88 < wn < 1.92
+    fit = fit_second_order(t, yaw, 0.0, euler[2])
+    assert abs(fit.damping_ratio - 0.217) < 0.01 and abs(fit.natural_frequency - 2.08) < 0.03
 
 
 # ---------------------------------------------------------------- eq. 71
