@@ -103,6 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
 _PLUGIN_MODULES: tuple[str, ...] = (
     "hexrotor_control.cli_math",
     "hexrotor_control.cli_up",
+    "hexrotor_control.cli_setpoint",
 )
 
 
