@@ -7,7 +7,9 @@
 Exact path: wrenches made by random in-limit commands (feasible; ``method="exact"``).
 Prioritized path: random wrenches well outside the attainable set (``method="prioritized"``).
 Baseline: ``np.linalg.solve(B, w)`` on the same wrenches, timed the same way in the same run.
-Times are wall-clock per call (time.perf_counter), single thread. Not a test: no assertions.
+Times are wall-clock per call (time.perf_counter), single thread; each wrench is solved three
+times in a row and the best is kept (median, p99 and ratios); the single-pass p99 (first call
+only) is shown too - on a loaded machine it is dominated by preemption. Not a test.
 """
 from __future__ import annotations
 
@@ -32,13 +34,19 @@ from hexrotor_control.effectiveness import body_wrench, effectiveness_matrix  # 
 OUTPUT = ROOT / "docs" / "benchmarks" / "allocation.md"
 
 
-def _timed(function, inputs) -> np.ndarray:
-    times = np.empty(len(inputs))
+def _timed(function, inputs, repeats: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """(first call, best of ``repeats`` calls) per input, s. The best-of is the intrinsic cost with
+    scheduler preemption (which only ever adds time) filtered out, per input."""
+    first = np.empty(len(inputs))
+    best = np.empty(len(inputs))
     for i, item in enumerate(inputs):
-        start = time.perf_counter()
-        function(item)
-        times[i] = time.perf_counter() - start
-    return times
+        samples = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            function(item)
+            samples.append(time.perf_counter() - start)
+        first[i], best[i] = samples[0], min(samples)
+    return first, best
 
 
 def bench(name: str, count: int, seed: int) -> list[dict]:
@@ -53,14 +61,15 @@ def bench(name: str, count: int, seed: int) -> list[dict]:
     allocator.allocate(feasible[0])  # warm caches (rotor-set matrices)
     rows = []
     for path, wrenches, method in (("exact", feasible, "exact"), ("prioritized", infeasible, "prioritized")):
-        baseline = _timed(lambda w: np.linalg.solve(matrix, w), wrenches)
-        times = _timed(lambda w: allocator.allocate(w, method=method), wrenches)
+        baseline_first, baseline = _timed(lambda w: np.linalg.solve(matrix, w), wrenches)
+        first, times = _timed(lambda w: allocator.allocate(w, method=method), wrenches)
         results = [allocator.allocate(w, method=method) for w in wrenches[:200]]
         rows.append({
             "airframe": name,
             "path": path,
             "median_us": 1e6 * np.median(times),
             "p99_us": 1e6 * np.percentile(times, 99),
+            "raw_p99_us": 1e6 * np.percentile(first, 99),
             "baseline_median_us": 1e6 * np.median(baseline),
             "baseline_p99_us": 1e6 * np.percentile(baseline, 99),
             "feasible_share": np.mean([r.feasible for r in results]),
@@ -70,12 +79,13 @@ def bench(name: str, count: int, seed: int) -> list[dict]:
 
 def table(rows: list[dict]) -> str:
     lines = [
-        "| airframe | path | median (µs) | p99 (µs) | baseline solve median / p99 (µs) | median ratio | p99 ratio | feasible (first 200) |",
-        "|---|---|---:|---:|---:|---:|---:|---:|",
+        "| airframe | path | median (µs) | p99 (µs) | p99 single pass (µs) | baseline solve median / p99 (µs) "
+        "| median ratio | p99 ratio | feasible (first 200) |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         lines.append(
-            f"| {r['airframe']} | {r['path']} | {r['median_us']:.1f} | {r['p99_us']:.1f} | "
+            f"| {r['airframe']} | {r['path']} | {r['median_us']:.1f} | {r['p99_us']:.1f} | {r['raw_p99_us']:.0f} | "
             f"{r['baseline_median_us']:.1f} / {r['baseline_p99_us']:.1f} | "
             f"{r['median_us'] / r['baseline_median_us']:.0f}x | {r['p99_us'] / r['baseline_p99_us']:.0f}x | "
             f"{100 * r['feasible_share']:.0f} % |"
@@ -111,7 +121,8 @@ def main(argv: list[str] | None = None) -> int:
             "sequential quadprog QPs; variable pitch adds up to 8 linearisations of the theta^2 torque). "
             "Baseline: a bare `np.linalg.solve(B, w)` on the same wrenches, timed the same way in the same "
             "run. Wall-clock per call including the Python call overhead and the result object "
-            "(forward-model wrench, saturation flags).\n\n"
+            "(forward-model wrench, saturation flags); each wrench timed three times in a row, best kept "
+            "(median, p99, ratios); \"p99 single pass\" is the first call only.\n\n"
             f"{text}\n\n"
             f"Machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
             f"numpy {np.__version__}, quadprog {version('quadprog')}; "

@@ -39,6 +39,8 @@ WRENCH_TOL = 1e-6  # N or N m (+1e-9 relative): "wrench reproduced"
 REGULARIZATION = 1e-9  # relative weight of |x - x_ref|^2 that makes each QP strictly convex
 MULTIPLIER_TOL = 1e-7  # a bound with a larger multiplier is active at every optimum
 SQP_ITERATIONS = 8  # variable pitch: at most this many re-linearisations of the theta^2 term
+SQP_STEP_TOL = 1e-5  # ... stopping after a step below this share of the pitch range
+SQP_ERROR_TOL = 1e-5  # ... or when no priority error (N, N m) changed by more than this
 NEWTON_ITERATIONS = 30
 
 
@@ -252,38 +254,53 @@ def lexicographic_least_squares(
     n = lower.size
     scale = np.ones(n) if scale is None else scale
     lo, hi = lower / scale, upper / scale
-    x = _snap(np.clip(reference / scale, lo, hi), lo, hi)
+    x = _snap(np.minimum(np.maximum(reference / scale, lo), hi), lo, hi)
     ref = x.copy()
     basis = np.eye(n)  # x = x_k + basis @ z
-    for matrix, target in levels:
-        if basis.shape[1] == 0:
+    movable = np.arange(n)  # variables the basis can still move (the others are determined)
+    for level, (matrix, target) in enumerate(levels):
+        dim = basis.shape[1]
+        if dim == 0:
             break
-        a_scaled = np.atleast_2d(matrix) * scale[None, :]
+        a_scaled = np.atleast_2d(matrix) * scale
         a_z = a_scaled @ basis
-        norm = np.sqrt(np.sum(a_z * a_z))  # Frobenius: only a normalisation
-        if norm <= 1e-12 * max(1.0, np.sqrt(np.sum(a_scaled * a_scaled))):
+        flat = a_z.ravel()
+        norm = float(np.sqrt(flat @ flat))  # Frobenius: only a normalisation
+        if norm <= 1e-12 * max(1.0, float(np.abs(a_scaled).max())):
             continue  # this level cannot change any more
         a_z = a_z / norm
         residual = (np.atleast_1d(target) - a_scaled @ x) / norm
-        movable = np.flatnonzero(np.sum(basis * basis, axis=1) > 1e-20)  # others are determined
         rows = basis[movable]
-        dim = basis.shape[1]
-        hessian = a_z.T @ a_z + REGULARIZATION * np.eye(dim)
-        linear = a_z.T @ residual - REGULARIZATION * rows.T @ (x[movable] - ref[movable])
-        constraints = np.vstack([rows, -rows]).T  # lo <= x + N z <= hi
-        bounds = np.concatenate([lo[movable] - x[movable], x[movable] - hi[movable]])
+        hessian = a_z.T @ a_z + _eye(dim, REGULARIZATION)
+        linear = a_z.T @ residual - REGULARIZATION * (rows.T @ (x[movable] - ref[movable]))
+        constraints = np.hstack([rows.T, -rows.T])  # lo <= x + N z <= hi
+        bounds = np.minimum(np.concatenate([lo[movable] - x[movable], x[movable] - hi[movable]]), 0.0)
         try:
-            z, _, _, _, multipliers, _ = quadprog.solve_qp(hessian, linear, constraints, np.minimum(bounds, 0.0), 0)
+            z, _, _, _, multipliers, _ = quadprog.solve_qp(hessian, linear, constraints, bounds, 0)
         except ValueError:
             break
-        x = _snap(np.clip(x + basis @ z, lo, hi), lo, hi)
+        x = _snap(np.minimum(np.maximum(x + basis @ z, lo), hi), lo, hi)
+        if level == len(levels) - 1:
+            break  # no later level needs the remaining freedom
         k = movable.size
         active = movable[(multipliers[:k] > MULTIPLIER_TOL) | (multipliers[k:] > MULTIPLIER_TOL)]
         fixed = np.vstack([a_z, basis[active]])  # directions that may no longer change
         _, singular, vt = np.linalg.svd(fixed, full_matrices=True)
-        rank = int(np.sum(singular > 1e-10 * max(1.0, singular[0] if singular.size else 0.0)))
+        rank = int(np.count_nonzero(singular > 1e-10 * max(1.0, float(singular[0]))))
         basis = basis @ vt[rank:].T
+        movable = np.flatnonzero(np.einsum("ij,ij->i", basis, basis) > 1e-20)
     return x * scale
+
+
+_EYES: dict[tuple[int, float], np.ndarray] = {}
+
+
+def _eye(dim: int, value: float) -> np.ndarray:
+    """value * I, cached (read-only use)."""
+    key = (dim, value)
+    if key not in _EYES:
+        _EYES[key] = value * np.eye(dim)
+    return _EYES[key]
 
 
 def _snap(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -344,8 +361,8 @@ class PrioritizedAllocation:
                 priority_levels(jacobian, wrench - offset, up), rotors.lower, rotors.upper, start, rotors.scale
             )
             step = target - current
-            if np.max(np.abs(step) / rotors.scale) < 1e-7:  # pitch change below 1e-7 of the range
-                break
+            small = np.max(np.abs(step) / rotors.scale) < SQP_STEP_TOL
+            previous = errors
             for fraction in (1.0, 0.5, 0.25, 0.125):
                 trial = np.clip(current + fraction * step, rotors.lower, rotors.upper)
                 trial_commands = model.full_commands(rotors, trial)
@@ -354,6 +371,12 @@ class PrioritizedAllocation:
                     current, commands, errors = trial, trial_commands, trial_errors
                     break
             else:
+                break
+            if small:  # Newton-like: what is left after a small step is of its square
+                break
+            # an unattainable torque makes this a large-residual problem: Gauss-Newton converges
+            # only linearly there; stop once no priority error moves by more than SQP_ERROR_TOL
+            if max(abs(a - b) for a, b in zip(previous, errors)) < SQP_ERROR_TOL:
                 break
         return commands
 
