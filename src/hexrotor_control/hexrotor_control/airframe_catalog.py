@@ -121,6 +121,7 @@ def _geometry_note(phi: float) -> str:
 def catalog() -> tuple[AirframeFile, ...]:
     """Every generated file of ``config/airframes/``."""
     paper = face_centred_type1(ORTHOGONAL_DISK_PLANE_ANGLE)
+    paper_note = _geometry_note(ORTHOGONAL_DISK_PLANE_ANGLE)
     phi45 = np.radians(45.0)
     pair_max_vp = 2 * VP_K_HAT * VP_PITCH_MAX / (MASS * GRAVITY)
     return (
@@ -135,7 +136,7 @@ def catalog() -> tuple[AirframeFile, ...]:
                 "equals the default airframe's.",
             ),
             tuple(
-                _common_fields("paper_hexrotor_table1_as_printed", "fixed_pitch", paper, _geometry_note(ORTHOGONAL_DISK_PLANE_ANGLE))
+                _common_fields("paper_hexrotor_table1_as_printed", "fixed_pitch", paper, paper_note)
                 + _fixed_pitch_fields(5.0e-3, 1.0e-2, 90.0, "a rotor 40.5 N, a pair 1.65 m g")
             ),
         ),
@@ -150,14 +151,15 @@ def catalog() -> tuple[AirframeFile, ...]:
                 "docs/paper-notes.md, 'Table 2 cannot hover'.",
             ),
             tuple(
-                _common_fields("paper_hexrotor_variable_pitch", "variable_pitch", paper, _geometry_note(ORTHOGONAL_DISK_PLANE_ANGLE))
+                _common_fields("paper_hexrotor_variable_pitch", "variable_pitch", paper, paper_note)
                 + [
                     Field("thrust_coefficient", VP_K_HAT, "k_hat, N/rad (eq. 16)"),
                     Field("torque_coefficient", VP_K_T, "kT, N m/rad^2 (eq. 23)"),
                     Field("torque_offset", VP_K_0, "k0, N m (eq. 23), assumed; cancels in opposite-spin pairs"),
                     Field("fixed_speed", VP_FIXED_SPEED, "rad/s, every rotor"),
                     Field("command_min", np.full(6, -VP_PITCH_MAX), "rad, collective pitch"),
-                    Field("command_max", np.full(6, VP_PITCH_MAX), f"rad: a rotor {VP_K_HAT * VP_PITCH_MAX:g} N, a pair {pair_max_vp:.2f} m g"),
+                    Field("command_max", np.full(6, VP_PITCH_MAX),
+                          f"rad: a rotor {VP_K_HAT * VP_PITCH_MAX:g} N, a pair {pair_max_vp:.2f} m g"),
                     Field("safe_command", np.zeros(6), "rad: zero pitch, zero thrust"),
                     Field("motor_time_constant", MOTOR_TIME_CONSTANT, "s, pitch actuator lag (Sec. VIII motor lag)"),
                     Field("rotor_inertia", 0.0, "kg m^2; constant speed: no gyroscopic change (eq. 48)"),

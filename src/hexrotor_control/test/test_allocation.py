@@ -33,7 +33,6 @@ N_XYZ = REFERENCE_NORMAL
 
 PROPERTY = settings(deadline=None, derandomize=True, max_examples=150)
 
-unit = st.floats(0.0, 1.0, allow_nan=False)
 fractions = st.lists(st.floats(0.02, 0.98, allow_nan=False), min_size=6, max_size=6)
 forces = st.lists(st.floats(-150.0, 150.0, allow_nan=False), min_size=3, max_size=3)
 torques = st.lists(st.floats(-40.0, 40.0, allow_nan=False), min_size=3, max_size=3)
