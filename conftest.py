@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import itertools
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -88,23 +87,9 @@ class ManagedProcesses:
         raise KeyError(name)
 
     def stop_all(self, grace: float = 5.0) -> None:
-        for _, proc, _ in self.procs:
-            if proc.poll() is None:
-                try:
-                    os.killpg(proc.pid, signal.SIGINT)
-                except ProcessLookupError:
-                    pass
-        deadline = time.monotonic() + grace
-        for _, proc, _ in self.procs:
-            remaining = max(0.1, deadline - time.monotonic())
-            try:
-                proc.wait(timeout=remaining)
-            except subprocess.TimeoutExpired:
-                try:
-                    os.killpg(proc.pid, signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
-                proc.wait(timeout=5)
+        from hexrotor_control.cli_up import stop_process_groups
+
+        stop_process_groups([proc for _, proc, _ in self.procs], grace)
 
     def dump_logs(self) -> str:
         parts = []

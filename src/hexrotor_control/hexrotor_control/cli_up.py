@@ -98,7 +98,7 @@ def run_up(args: argparse.Namespace) -> int:
                 break
             time.sleep(0.05)
     finally:
-        _stop_all(procs)
+        stop_process_groups([proc for _, proc in procs])
         for pump in pumps:
             pump.join(timeout=2.0)
         for sig, handler in previous.items():
@@ -106,15 +106,16 @@ def run_up(args: argparse.Namespace) -> int:
     return status  # Ctrl-C / SIGTERM: 0
 
 
-def _stop_all(procs: list[tuple[str, subprocess.Popen]]) -> None:
-    for _, proc in procs:
+def stop_process_groups(procs: list[subprocess.Popen], grace: float = STOP_GRACE) -> None:
+    """SIGINT every still-running process group, then SIGKILL whatever outlives ``grace`` s."""
+    for proc in procs:
         if proc.poll() is None:
             try:
                 os.killpg(proc.pid, signal.SIGINT)
             except ProcessLookupError:
                 pass
-    deadline = time.monotonic() + STOP_GRACE
-    for _, proc in procs:
+    deadline = time.monotonic() + grace
+    for proc in procs:
         try:
             proc.wait(timeout=max(0.1, deadline - time.monotonic()))
         except subprocess.TimeoutExpired:
@@ -123,5 +124,3 @@ def _stop_all(procs: list[tuple[str, subprocess.Popen]]) -> None:
             except ProcessLookupError:
                 pass
             proc.wait(timeout=5)
-
-
