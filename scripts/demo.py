@@ -10,34 +10,14 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
-import subprocess
 import sys
 import time
-from dataclasses import dataclass
 
 import numpy as np
-import rclpy
-from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Odometry
 
-from hexrotor_control.airframe import load_airframe
-from hexrotor_control.config_paths import airframe_path
 from hexrotor_control.linear_theory import attitude_loop, translational_loop
-from hexrotor_control.ros_common import SETPOINT_QOS, STREAM_QOS
-from hexrotor_control.ros_convert import fill_quaternion, odom_from_msg, stamp_ns
-from hexrotor_sim.scenarios import (START, TRANSLATION_STEP, attitude_error_angle, attitude_step_target, level,
-                                    step_axis)
-
-
-@dataclass(frozen=True)
-class Flight:
-    label: str
-    airframe: str
-    step: np.ndarray
-    attitude_step: bool
-    params: tuple[str, ...]  # NODE:NAME:=VALUE for hexrotor up
-    duration: float
+from hexrotor_sim.ros_flight import Flight, fly
+from hexrotor_sim.scenarios import START, TRANSLATION_STEP, attitude_error_angle, step_axis
 
 
 FLIGHTS = (
@@ -52,82 +32,6 @@ FLIGHTS = (
     Flight("VIII.C one-directional, (b) slew reference", "paper_hexrotor", np.zeros(3), True,
            ("attitude_controller:reference.mode:=slew", "allocator:allocation.method:=auto"), 20.0),
 )
-
-
-def _up(only: list[str], airframe: str, params: list[str], namespace: str, log) -> subprocess.Popen:
-    argv = ["hexrotor", "up", "--ns", namespace, "--airframe", airframe, "--only", *only]
-    for item in params:
-        argv += ["-p", item]
-    return subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-
-
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGINT)
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-
-
-def fly(flight: Flight, namespace: str, log) -> dict[str, np.ndarray]:
-    airframe = load_airframe(airframe_path(flight.airframe))
-    target_attitude = attitude_step_target(airframe) if flight.attitude_step else level(airframe)
-    context = rclpy.context.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("demo", namespace=namespace, context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    samples: list[tuple[int, np.ndarray, np.ndarray]] = []
-    node.create_subscription(Odometry, "odom", lambda m: samples.append(_sample(m)), STREAM_QOS)
-    setpoint = node.create_publisher(PoseStamped, "setpoint/pose", SETPOINT_QOS)
-    msg = PoseStamped()
-    msg.header.frame_id = "odom"
-    p = START + flight.step
-    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in p)
-    fill_quaternion(msg.pose.orientation, target_attitude)
-    setpoint.publish(msg)
-    params = [*flight.params, f"simulator:duration:={flight.duration}", "simulator:mode:=lockstep",
-              "simulator:start_hovering:=true",
-              f"simulator:simulation.initial_position:=[{START[0]},{START[1]},{START[2]}]"]
-    chain = _up(["position_controller", "attitude_controller", "allocator"], flight.airframe, params, namespace, log)
-    simulator = None
-    try:
-        _spin_until(executor, lambda: setpoint.get_subscription_count() >= 2, 20.0, "controllers to subscribe")
-        _spin_until(executor, lambda: False, 0.5, None)  # let the transient-local setpoint be delivered
-        simulator = _up(["simulator"], flight.airframe, params, namespace, log)
-        deadline = time.monotonic() + 60.0 + 10.0 * flight.duration
-        while simulator.poll() is None and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-        _spin_until(executor, lambda: False, 0.3, None)
-        if simulator.poll() is None:
-            raise RuntimeError("simulator did not finish in time")
-    finally:
-        if simulator is not None:
-            _stop(simulator)
-        _stop(chain)
-        node.destroy_node()
-        context.try_shutdown()
-    t = np.array([s[0] for s in samples]) * 1e-9
-    order = np.argsort(t, kind="stable")
-    return {"time": t[order], "position": np.array([s[1] for s in samples])[order],
-            "attitude": np.array([s[2] for s in samples])[order], "target_attitude": target_attitude}
-
-
-def _sample(msg: Odometry) -> tuple[int, np.ndarray, np.ndarray]:
-    _, state = odom_from_msg(msg)
-    return stamp_ns(msg.header.stamp), state.position, state.attitude
-
-
-def _spin_until(executor, predicate, timeout: float, what: str | None) -> None:
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            if what:
-                raise RuntimeError(f"timed out waiting for {what}")
-            return
-        executor.spin_once(timeout_sec=0.02)
 
 
 def report(flight: Flight, trace: dict[str, np.ndarray]) -> list[str]:
