@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hexrotor_control import frames
+
 REFERENCE_NORMAL = np.ones(3) / np.sqrt(3.0)
 # Sec. II.C: disk-plane angle of the orthogonal configuration, arccos(1/sqrt 3) = 54.7356 deg
 ORTHOGONAL_DISK_PLANE_ANGLE = float(np.arccos(1.0 / np.sqrt(3.0)))
@@ -116,30 +118,18 @@ def rotor_pairs(positions: np.ndarray, axes: np.ndarray, spins: np.ndarray, tol:
 
 def characteristic_force_axes(axes: np.ndarray, tol: float = 1e-9) -> np.ndarray:
     """The distinct rotor axes (rows n_x, n_y, n_z, Sec. II.C), ordered right-handed."""
-    distinct: list[np.ndarray] = []
-    for axis in np.asarray(axes, dtype=float):
-        if not any(np.allclose(axis, d, atol=tol) for d in distinct):
-            distinct.append(axis)
-    result = np.array(distinct)
-    if len(result) == 3 and np.linalg.det(result) < 0.0:
-        result = result[[1, 0, 2]]
-    return result
+    result = frames.characteristic_force_axes(np.asarray(axes, dtype=float))
+    return result[[1, 0, 2]] if np.linalg.det(result) < 0.0 else result
 
 
 def reference_normal(axes: np.ndarray) -> np.ndarray:
-    """n_xyz = (x+y+z)/|x+y+z| with x = n_y x n_z, y = n_z x n_x, z = n_x x n_y (eq. 11-13)."""
-    force_axes = characteristic_force_axes(axes)
-    if len(force_axes) != 3:
-        raise ValueError(f"expected 3 characteristic force axes, found {len(force_axes)}")
-    n_x, n_y, n_z = force_axes
-    total = np.cross(n_y, n_z) + np.cross(n_z, n_x) + np.cross(n_x, n_y)  # eq. 11
-    return total / np.linalg.norm(total)  # n_xyz, Sec. II.C
+    """n_xyz (eq. 11-13); one implementation: :func:`frames.reference_plane_normal`."""
+    return frames.reference_plane_normal(np.asarray(axes, dtype=float))
 
 
 def disk_plane_angle(axes: np.ndarray) -> float:
-    """phi = arccos(n_x . n_xyz), rad (eq. 13), the mean over the three force axes."""
-    normal = reference_normal(axes)
-    return float(np.mean(np.arccos(np.clip(characteristic_force_axes(axes) @ normal, -1.0, 1.0))))
+    """phi = arccos(n_x . n_xyz), rad (eq. 13): :func:`frames.disk_plane_angle`."""
+    return frames.disk_plane_angle(np.asarray(axes, dtype=float))
 
 
 def _mean_pairwise_angle(vectors: np.ndarray) -> float:
