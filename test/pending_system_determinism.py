@@ -1,0 +1,48 @@
+"""System test (issue 4, item 5): lockstep is deterministic; real time agrees with lockstep.
+
+The paper's Sec. VIII.B step (shortened to 8 s of simulated time to keep CI short) is flown
+twice in lockstep by the node set as separate processes over DDS: the odometry must be
+identical sample for sample. Flown once more in real time, its step figures must match the
+lockstep ones within tolerance (real time can differ by scheduling: a late command is held
+one more period).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hexrotor_sim.ros_flight import Flight, fly
+from hexrotor_sim.scenarios import START, TRANSLATION_STEP, step_axis
+
+pytestmark = pytest.mark.system
+
+FLIGHT = Flight("VIII.B (8 s)", "paper_hexrotor", TRANSLATION_STEP, False,
+                ("attitude_controller:reference.mode:=step",), 8.0)
+
+
+@pytest.fixture(scope="module")
+def lockstep_runs(tmp_path_factory):
+    log = open(tmp_path_factory.mktemp("flights") / "nodes.log", "wb")
+    runs = [fly(FLIGHT, f"/determinism{i}", log, mode="lockstep") for i in range(2)]
+    log.close()
+    return runs
+
+
+def test_two_lockstep_runs_give_identical_odometry(ros_domain_id, lockstep_runs) -> None:
+    first, second = lockstep_runs
+    assert len(first["time"]) == len(second["time"]) >= 8 * 200
+    np.testing.assert_array_equal(first["time"], second["time"])
+    np.testing.assert_array_equal(first["position"], second["position"])
+    np.testing.assert_array_equal(first["attitude"], second["attitude"])
+
+
+def test_real_time_metrics_match_lockstep(ros_domain_id, lockstep_runs, tmp_path) -> None:
+    with open(tmp_path / "nodes.log", "wb") as log:
+        realtime = fly(FLIGHT, "/determinism_rt", log, mode="realtime")
+    for axis in (0, 1):
+        target = START[axis] + TRANSLATION_STEP[axis]
+        lock = step_axis(lockstep_runs[0]["time"], lockstep_runs[0]["position"][:, axis], START[axis], target)
+        real = step_axis(realtime["time"], realtime["position"][:, axis], START[axis], target)
+        assert abs(real.damping_ratio - lock.damping_ratio) < 0.01
+        assert abs(real.natural_frequency - lock.natural_frequency) < 0.01 * lock.natural_frequency
+        assert abs(real.overshoot - lock.overshoot) < 0.005
