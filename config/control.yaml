@@ -8,6 +8,7 @@ position_controller:
     natural_frequency: 1.2566370614359172  # c = 2 pi 0.2 rad/s (Table 3)
     integral_gain: 0.0                     # k_i, 1/s^3, on int (r - r_d) dt; 0 = off (the paper has none)
     integral_limit: 2.0                    # m/s^2 per axis: anti-windup clamp on |k_i int e dt|
+    odom_timeout: 0.5                      # s: no odometry arrival for this long -> no output (integral reset)
 attitude_controller:
   ros__parameters:
     control_rate: 200.0                    # Hz
@@ -18,3 +19,6 @@ attitude_controller:
       enabled: true
       max_rate: 0.5                        # rad/s
       max_acceleration: 0.5                # rad/s^2
+    reference:
+      mode: slew                           # step (raw setpoint, the paper) | slew (the slew above, Sec. VII feed-forward)
+    odom_timeout: 0.5                      # s: no odometry arrival for this long -> no output
