@@ -1,0 +1,168 @@
+"""allocator_core: parameter validation, stamp pairing, watchdog text, infeasibility reasons."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from hexrotor_control.allocation import Allocator
+from hexrotor_control.allocator_core import (
+    AllocatorSettings,
+    WrenchPairing,
+    infeasibility_reason,
+    parse_failed_rotors,
+    settings_from_params,
+    up_direction,
+    world_to_body,
+)
+from hexrotor_control.airframe import load_airframe
+from hexrotor_control.config_paths import config_dir, default_airframe_path
+from hexrotor_control.frames import level_attitude, reference_plane_normal
+from hexrotor_control.params_file import read_params_file
+
+AIRFRAME = load_airframe(default_airframe_path())
+LEVEL = level_attitude(0.0, reference_plane_normal(AIRFRAME))
+IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def shipped() -> dict:
+    return read_params_file(config_dir() / "allocator.yaml", "allocator")
+
+
+def test_shipped_file_gives_the_documented_defaults() -> None:
+    assert settings_from_params(shipped(), 6) == AllocatorSettings()
+
+
+@pytest.mark.parametrize("name, value, text", [
+    ("allocation.method", "pinv", "expected one of auto, exact, prioritized"),
+    ("allocation.method", 1, "allocation.method"),
+    ("allocation.up_source", "down", "expected one of weight, force"),
+    ("odom_timeout", 0.0, "odom_timeout: must be a positive"),
+    ("wrench_timeout", math.inf, "wrench_timeout"),
+    ("failsafe_rate", "fast", "failsafe_rate: expected a number"),
+    ("odom_timeout", True, "odom_timeout"),
+    ("world_frame", "", "world_frame"),
+])
+def test_bad_parameters_are_named(name: str, value, text: str) -> None:
+    params = shipped()
+    params[name] = value
+    with pytest.raises(ValueError, match=text):
+        settings_from_params(params, 6)
+
+
+def test_missing_parameter_is_named() -> None:
+    params = shipped()
+    del params["failsafe_rate"]
+    with pytest.raises(ValueError, match="missing parameter.*failsafe_rate"):
+        settings_from_params(params, 6)
+
+
+@pytest.mark.parametrize("value, indices", [([0], ()), ([], ()), ((), ()), ([2], (1,)), ([6, 1], (0, 5)),
+                                            (3, (2,)), (np.array([4]), (3,))])
+def test_failed_rotors_are_one_based_with_zero_meaning_none(value, indices) -> None:
+    assert parse_failed_rotors(value, 6) == indices
+
+
+@pytest.mark.parametrize("value, text", [([7], "1..6"), ([0, 2], "1..6"), ([-1], "1..6"), ([2, 2], "repeated"),
+                                         ([1, 2, 3, 4, 5, 6], "every rotor"), ([1.0], "integers"),
+                                         ([True], "integers"), ("2", "integers"), (None, "list")])
+def test_bad_failed_rotors_are_refused(value, text) -> None:
+    with pytest.raises(ValueError, match=text):
+        parse_failed_rotors(value, 6)
+
+
+def test_pairing_needs_equal_stamps_newer_than_the_last() -> None:
+    pairing = WrenchPairing()
+    force, torque = np.array([0.0, 0.0, 49.0]), np.array([0.1, 0.0, 0.0])
+    assert pairing.take() is None
+    pairing.add_force(10, force, 0.0)
+    pairing.add_torque(10, torque, 0.0)
+    assert pairing.take() is None  # no odometry at all yet
+    pairing.add_odometry(9, IDENTITY, 0.0)
+    pairing.add_odometry(10, LEVEL, 0.0)
+    demand = pairing.take()
+    assert demand is not None and demand.stamp_ns == 10 and demand.matched_odometry
+    np.testing.assert_allclose(demand.wrench, np.concatenate([world_to_body(LEVEL, force), torque]))
+    assert pairing.take() is None  # taken once
+    pairing.add_torque(11, torque, 0.0)
+    assert pairing.take() is None  # force 10, torque 11
+    pairing.add_force(11, force, 0.0)
+    demand = pairing.take()
+    assert demand.stamp_ns == 11 and not demand.matched_odometry and demand.attitude_stamp_ns == 10
+    pairing.add_force(9, force, 0.0)
+    pairing.add_torque(9, torque, 0.0)
+    assert pairing.take() is None  # older than the last taken
+    pairing.restart()
+    assert pairing.take().stamp_ns == 9  # after a failsafe a restarted source may reuse stamps
+
+
+def test_pairing_uses_the_attitude_of_the_stamp_and_keeps_a_bounded_history() -> None:
+    pairing = WrenchPairing(history=3)
+    attitudes = {k: Rotation.from_euler("z", 0.1 * k).as_quat() for k in range(1, 6)}
+    for k, q in attitudes.items():
+        pairing.add_odometry(k, q, 0.0)
+    assert pairing.odometry_stamps == (3, 4, 5)
+    force = np.array([1.0, 0.0, 0.0])
+    for stamp, used in ((4, 4), (2, 5)):  # 2 was dropped from the history: latest (5) used
+        pairing.restart()
+        pairing.add_force(stamp, force, 0.0)
+        pairing.add_torque(stamp, np.zeros(3), 0.0)
+        demand = pairing.take()
+        assert demand.attitude_stamp_ns == used
+        np.testing.assert_allclose(demand.body_force, Rotation.from_quat(attitudes[used]).inv().apply(force))
+
+
+def test_odometry_going_back_in_time_restarts_pairing() -> None:
+    pairing = WrenchPairing()
+    pairing.add_odometry(100, IDENTITY, 0.0)
+    pairing.add_force(100, np.zeros(3), 0.0)
+    pairing.add_torque(100, np.zeros(3), 0.0)
+    assert pairing.take().stamp_ns == 100
+    assert not pairing.add_odometry(100, IDENTITY, 0.0)  # a repeat is not a reset
+    assert pairing.add_odometry(5, LEVEL, 0.0)  # simulation restarted
+    assert pairing.odometry_stamps == (5,) and pairing.last_taken is None
+    pairing.add_force(5, np.zeros(3), 0.0)
+    pairing.add_torque(5, np.zeros(3), 0.0)
+    assert pairing.take().stamp_ns == 5
+
+
+def test_stale_reason_names_each_input() -> None:
+    pairing = WrenchPairing()
+    assert pairing.stale_reason(0.0, 0.5, 0.5) == (
+        "odometry never received; force_cmd never received; torque_cmd never received")
+    pairing.add_odometry(1, IDENTITY, 10.0)
+    pairing.add_force(1, np.zeros(3), 10.4)
+    pairing.add_torque(1, np.zeros(3), 10.6)
+    assert pairing.stale_reason(10.5, 0.5, 0.5) == ""  # at the timeout: still fresh
+    assert pairing.stale_reason(10.73, 0.5, 0.5) == "odometry stale 0.73 s > 0.5 s"
+    assert pairing.stale_reason(11.0, 0.5, 0.5) == "odometry stale 1.00 s > 0.5 s; force_cmd stale 0.60 s > 0.5 s"
+    assert pairing.stale_reason(11.0, 2.0, 0.5) == "force_cmd stale 0.60 s > 0.5 s"  # separate timeouts
+
+
+def test_up_direction_is_the_world_vertical_in_body_axes() -> None:
+    np.testing.assert_allclose(up_direction("weight", LEVEL), reference_plane_normal(AIRFRAME), atol=1e-12)
+    assert up_direction("force", LEVEL) is None
+    with pytest.raises(ValueError, match="up_source"):
+        up_direction("down", LEVEL)
+
+
+def test_infeasibility_reason_says_what_was_traded() -> None:
+    allocator = Allocator(AIRFRAME)
+    body = world_to_body(LEVEL, [0.0, 0.0, AIRFRAME.weight])
+    up = up_direction("weight", LEVEL)
+    feasible = allocator.allocate(np.concatenate([body, np.zeros(3)]), up=up)
+    assert feasible.feasible and infeasibility_reason(feasible, up) == ""
+    upside_down = allocator.allocate(np.concatenate([-body, np.zeros(3)]), up=-up)
+    text = infeasibility_reason(upside_down, -up)
+    assert text.startswith("prioritized: kept torque") and "traded force along up (49.1 N unallocated)" in text
+    assert text.endswith("rotors at limits: 1, 2, 3, 4, 5, 6")
+    clipped = allocator.allocate(np.concatenate([-body, np.zeros(3)]), up=-up, method="exact")
+    assert infeasibility_reason(clipped, -up).startswith("exact inverse (eq. 43) clipped to the limits")
+    lost_rotor = allocator.allocate(np.concatenate([body, np.zeros(3)]), up=up, failed=[1])
+    text = infeasibility_reason(lost_rotor, up)
+    assert "kept torque, force along up; traded force across up" in text and text.endswith("failed rotors: 2")
+    # up = None: the demanded force direction, as the allocator uses
+    by_force = allocator.allocate(np.concatenate([-body, np.zeros(3)]), up=None)
+    assert "traded force along up" in infeasibility_reason(by_force, None)

@@ -1,0 +1,426 @@
+"""allocator node: in-process rclpy against the allocation core (and the installed executable).
+
+Each test runs the allocator and a probe node (publishes odom/force_cmd/torque_cmd, records
+rotor_cmd, allocation/status and /rosout) in one EventsExecutor spun from the test thread, on
+its own DDS domain. Every wait is bounded and on a condition (graph counts, a received message);
+negative checks ("never published") rely on per-writer ordering: a wrong command would have
+arrived before the right one that follows it.
+"""
+from __future__ import annotations
+
+import math
+import re
+import signal
+import time
+from typing import Any, Callable
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from conftest import wait_for
+
+rclpy = pytest.importorskip("rclpy")
+
+from geometry_msgs.msg import WrenchStamped  # noqa: E402
+from hexrotor_msgs.msg import AllocationStatus, RotorCommand  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rcl_interfaces.msg import Log  # noqa: E402
+from rclpy.clock import Clock, ClockType  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy  # noqa: E402
+
+from hexrotor_control.allocation import Allocator  # noqa: E402
+from hexrotor_control.airframe import load_airframe  # noqa: E402
+from hexrotor_control.allocator_node import AllocatorNode  # noqa: E402
+from hexrotor_control.config_paths import config_dir, default_airframe_path  # noqa: E402
+from hexrotor_control.control import VehicleState  # noqa: E402
+from hexrotor_control.frames import level_attitude, reference_plane_normal  # noqa: E402
+from hexrotor_control.params_file import read_params_file  # noqa: E402
+from hexrotor_control.ros_common import STATUS_QOS, STREAM_QOS  # noqa: E402
+from hexrotor_control.ros_convert import odom_to_msg, stamp_ns, wrench_to_msg  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+AIRFRAME = load_airframe(default_airframe_path())
+CORE = Allocator(AIRFRAME)
+LEVEL = level_attitude(0.0, reference_plane_normal(AIRFRAME))
+HOVER = np.array([0.0, 0.0, AIRFRAME.weight])  # world force holding the weight, N
+T0 = 1_000_000_000_000  # ns: stamps start at 1000 s (failsafe output is stamped "now", far later)
+DT = 10_000_000  # ns
+TIMEOUT = 5.0  # s, every bounded wait (discovery is bimodal up to ~2.6 s)
+ROSOUT_QOS = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE,
+                        durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+SLOW_WATCHDOG = [Parameter("odom_timeout", value=30.0), Parameter("wrench_timeout", value=30.0)]
+
+
+def rotated(q: np.ndarray, axis: str, angle: float) -> np.ndarray:
+    """World-axis rotation ``angle`` (rad) applied after attitude ``q``."""
+    return (Rotation.from_euler(axis, angle) * Rotation.from_quat(q)).as_quat()
+
+
+def core(attitude: np.ndarray, force=HOVER, torque=(0.0, 0.0, 0.0), **kwargs: Any):
+    """What the allocator should publish: the core allocation of R^T f0 with up = R^T e_z."""
+    r_t = Rotation.from_quat(attitude).inv()
+    wrench = np.concatenate([r_t.apply(np.asarray(force, float)), np.asarray(torque, float)])
+    return CORE.allocate(wrench, up=r_t.apply([0.0, 0.0, 1.0]), **kwargs)
+
+
+class Rig:
+    """The allocator + a probe node in one executor spun from the test thread."""
+
+    def __init__(self, context: Any, parameters: list[Parameter] | None = None, namespace: str | None = None,
+                 cli_args: list[str] | None = None) -> None:
+        from rclpy.experimental import EventsExecutor
+
+        kwargs: dict[str, Any] = {"context": context, "parameter_overrides": parameters or []}
+        if namespace:
+            kwargs["namespace"] = namespace
+        if cli_args:
+            kwargs["cli_args"] = cli_args
+        self.allocator = AllocatorNode(**kwargs)
+        self.probe = rclpy.create_node("allocator_probe", namespace=self.allocator.get_namespace(), context=context)
+        self.odom = self.probe.create_publisher(Odometry, "odom", STREAM_QOS)
+        self.force = self.probe.create_publisher(WrenchStamped, "force_cmd", STREAM_QOS)
+        self.torque = self.probe.create_publisher(WrenchStamped, "torque_cmd", STREAM_QOS)
+        self.commands: list[RotorCommand] = []
+        self.statuses: list[AllocationStatus] = []
+        self.logs: list[Log] = []
+        subs = [self.probe.create_subscription(RotorCommand, "rotor_cmd", self.commands.append, STREAM_QOS),
+                self.probe.create_subscription(AllocationStatus, "allocation/status", self.statuses.append,
+                                               STATUS_QOS)]
+        self.probe.create_subscription(Log, "/rosout", self.logs.append, ROSOUT_QOS)
+        self.executor = EventsExecutor(context=context)
+        self.executor.add_node(self.allocator)
+        self.executor.add_node(self.probe)
+        self.spin_until(lambda: all(p.get_subscription_count() >= 1 for p in (self.odom, self.force, self.torque))
+                        and all(s.get_publisher_count() >= 1 for s in subs), what="allocator <-> probe discovery")
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.allocator.destroy_node()
+        self.probe.destroy_node()
+
+    def spin_until(self, predicate: Callable[[], bool], timeout: float = TIMEOUT, what: str = "condition") -> None:
+        def spun() -> bool:
+            self.executor.spin_once(timeout_sec=0.005)
+            return predicate()
+
+        wait_for(spun, timeout, interval=0.0, what=what)
+
+    # -- inputs
+    def send_odom(self, stamp: int, attitude: np.ndarray) -> None:
+        self.odom.publish(odom_to_msg(stamp, VehicleState(attitude=np.asarray(attitude, float))))
+
+    def send_force(self, stamp: int, force=HOVER, frame: str = "odom") -> None:
+        self.force.publish(wrench_to_msg(stamp, frame, np.asarray(force, float), np.zeros(3)))
+
+    def send_torque(self, stamp: int, torque=(0.0, 0.0, 0.0)) -> None:
+        self.torque.publish(wrench_to_msg(stamp, "base_link", np.zeros(3), np.asarray(torque, float)))
+
+    def send(self, stamp: int, attitude: np.ndarray, force=HOVER, torque=(0.0, 0.0, 0.0)) -> None:
+        self.send_odom(stamp, attitude)
+        self.send_force(stamp, force)
+        self.send_torque(stamp, torque)
+
+    # -- outputs
+    def allocated(self) -> list[AllocationStatus]:
+        return [s for s in self.statuses if not s.failsafe]
+
+    def allocated_stamps(self) -> list[int]:
+        return [stamp_ns(s.header.stamp) for s in self.allocated()]
+
+    def command_at(self, stamp: int) -> RotorCommand | None:
+        return next((c for c in self.commands if stamp_ns(c.header.stamp) == stamp), None)
+
+    def status_at(self, stamp: int) -> AllocationStatus | None:
+        return next((s for s in self.statuses if stamp_ns(s.header.stamp) == stamp), None)
+
+    def wait_answer(self, stamp: int) -> tuple[RotorCommand, AllocationStatus]:
+        self.spin_until(lambda: self.command_at(stamp) is not None and self.status_at(stamp) is not None,
+                        what=f"rotor_cmd + status at stamp {stamp}")
+        return self.command_at(stamp), self.status_at(stamp)
+
+    def log_lines(self, text: str) -> list[Log]:
+        return [entry for entry in self.logs if entry.name.endswith("allocator") and text in entry.msg]
+
+
+@pytest.fixture
+def rig(rclpy_context):
+    rigs: list[Rig] = []
+
+    def make(**kwargs: Any) -> Rig:
+        rigs.append(Rig(rclpy_context, **kwargs))
+        return rigs[-1]
+
+    yield make
+    for r in rigs:
+        r.close()
+
+
+def wrench_of(w) -> np.ndarray:
+    return np.array([w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z])
+
+
+def test_level_hover_publishes_the_core_allocation_with_the_stamp_echoed(rig) -> None:
+    r = rig(parameters=SLOW_WATCHDOG)
+    assert r.allocator.get_fully_qualified_name() == "/hexrotor/allocator"
+    r.send(T0, LEVEL)
+    command, status = r.wait_answer(T0)
+    expected = core(LEVEL)
+    assert expected.feasible and expected.method == "exact"
+    np.testing.assert_allclose(command.values, expected.commands, rtol=1e-12, atol=1e-9)
+    assert command.mode == RotorCommand.MODE_ROTOR_SPEED and command.header.frame_id == "base_link"
+    assert status.header.frame_id == "base_link"
+    assert status.feasible and not status.failsafe and status.method == "exact" and status.reason == ""
+    np.testing.assert_allclose(wrench_of(status.demanded), expected.demanded_wrench, atol=1e-9)
+    np.testing.assert_allclose(wrench_of(status.achieved), expected.achieved_wrench, atol=1e-9)
+    assert list(status.saturated) == [False] * 6 and status.solve_time > 0.0
+    # level: the weight is shared equally by the three pairs (body force along n_xyz)
+    np.testing.assert_allclose(status.demanded.force.x, AIRFRAME.weight / math.sqrt(3.0), rtol=1e-9)
+    # one rotor_cmd and one status per answered stamp
+    r.send(T0 + DT, LEVEL)
+    r.wait_answer(T0 + DT)
+    assert [stamp_ns(c.header.stamp) for c in r.commands if stamp_ns(c.header.stamp) < 2 * T0] == [T0, T0 + DT]
+    assert r.allocated_stamps() == [T0, T0 + DT]
+
+
+def test_force_and_torque_are_paired_by_stamp(rig) -> None:
+    r = rig(parameters=SLOW_WATCHDOG)
+    s1, s2, s3 = T0, T0 + DT, T0 + 2 * DT
+    r.send_odom(s1, LEVEL)
+    r.send_odom(s2, LEVEL)
+    r.send_force(s1)
+    r.send_torque(s2, (0.1, 0.0, 0.0))  # latest force s1, torque s2: no pair
+    r.send_force(s2)  # now both s2
+    _, status = r.wait_answer(s2)
+    np.testing.assert_allclose(wrench_of(status.demanded)[3:], [0.1, 0.0, 0.0])
+    r.send_torque(s1)  # late and older: latest force s2, torque s1 - no pair
+    r.send_force(s2)
+    r.send_torque(s2)  # s2 again: not newer than the last allocated
+    r.send(s3, LEVEL)
+    r.wait_answer(s3)
+    assert r.allocated_stamps() == [s2, s3]
+    assert r.command_at(s1) is None
+
+
+def test_world_force_is_rotated_with_the_odometry_of_the_answered_stamp(rig) -> None:
+    r = rig(parameters=SLOW_WATCHDOG)
+    tilted = rotated(LEVEL, "x", 0.35)
+    yawed = rotated(LEVEL, "z", 1.0)
+    s1, s2, s3 = T0, T0 + DT, T0 + 2 * DT
+    force, torque = np.array([1.5, -2.0, AIRFRAME.weight]), np.array([0.2, -0.1, 0.05])
+    r.send_odom(s1, tilted)
+    r.send_odom(s2, yawed)
+    r.spin_until(lambda: {s1, s2} <= set(r.allocator.pairing.odometry_stamps), what="odometry held")
+    r.send_force(s1, force)
+    r.send_torque(s1, torque)  # answers s1 although s2 is the latest odometry
+    command, status = r.wait_answer(s1)
+    expected = core(tilted, force, torque)
+    assert expected.feasible
+    np.testing.assert_allclose(command.values, expected.commands, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(wrench_of(status.demanded)[:3], Rotation.from_quat(tilted).inv().apply(force),
+                               atol=1e-9)
+    assert not np.allclose(command.values, core(yawed, force, torque).commands, atol=1.0)
+    # a stamp whose odometry is not held: the latest odometry's attitude
+    r.send_force(s3, force)
+    r.send_torque(s3, torque)
+    command, _ = r.wait_answer(s3)
+    np.testing.assert_allclose(command.values, core(yawed, force, torque).commands, rtol=1e-12, atol=1e-9)
+
+
+def test_upside_down_hover_is_prioritized_infeasible_and_within_limits(rig) -> None:
+    r = rig(parameters=SLOW_WATCHDOG)
+    upside_down = rotated(LEVEL, "x", math.pi)
+    r.send(T0, upside_down)
+    command, status = r.wait_answer(T0)
+    expected = core(upside_down)
+    values = np.array(command.values)
+    assert np.all(values >= AIRFRAME.command_min) and np.all(values <= AIRFRAME.command_max)
+    np.testing.assert_allclose(values, expected.commands, atol=1e-6)
+    assert not status.feasible and not status.failsafe and status.method == "prioritized"
+    assert "kept torque" in status.reason and "traded force along up" in status.reason, status.reason
+    np.testing.assert_allclose(wrench_of(status.achieved), CORE.model.wrench(values), atol=1e-9)
+
+
+def test_stale_odometry_and_stale_wrench_fail_safe_then_recover(rig) -> None:
+    timeout = 0.3
+    r = rig(parameters=[Parameter("odom_timeout", value=timeout), Parameter("wrench_timeout", value=timeout),
+                        Parameter("failsafe_rate", value=40.0)])
+    # never received: safe output, stamped with the node clock (far after the test stamps)
+    r.spin_until(lambda: r.statuses and r.statuses[-1].failsafe, what="failsafe at start")
+    first = r.statuses[-1]
+    assert first.method == "failsafe" and not first.feasible and "odometry never received" in first.reason
+    assert stamp_ns(first.header.stamp) > 2 * T0
+    safe = r.command_at(stamp_ns(first.header.stamp))
+    assert safe is not None and list(safe.values) == list(AIRFRAME.safe_command)
+
+    pumping = {"odom": True, "wrench": True}
+    stamp = [T0]
+
+    def pump() -> None:  # 50 Hz inputs, like the simulator + controllers
+        stamp[0] += DT
+        if pumping["odom"]:
+            r.send_odom(stamp[0], LEVEL)
+        if pumping["wrench"]:
+            r.send_force(stamp[0])
+            r.send_torque(stamp[0])
+
+    r.probe.create_timer(0.02, pump, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    r.spin_until(lambda: not r.statuses[-1].failsafe, what="allocation once inputs are fresh")
+
+    def failsafe_with(text: str) -> Callable[[], bool]:
+        return lambda: r.statuses[-1].failsafe and text in r.statuses[-1].reason
+
+    for stopped, reason in (("odom", "odometry stale"), ("wrench", "force_cmd stale")):
+        pumping[stopped] = False
+        started = time.monotonic()
+        r.spin_until(failsafe_with(reason), what=f"failsafe after {stopped} stops")
+        assert time.monotonic() - started < timeout + 1.0  # bounded: timeout + a watchdog period + slack
+        status = r.statuses[-1]
+        assert status.method == "failsafe" and re.search(r"stale \d+\.\d\d s > 0\.3 s", status.reason), status.reason
+        if stopped == "wrench":
+            assert "torque_cmd stale" in status.reason and "odometry" not in status.reason
+        else:
+            assert "force_cmd" not in status.reason
+        command = r.command_at(stamp_ns(status.header.stamp))
+        assert command is not None and list(command.values) == list(AIRFRAME.safe_command)
+        assert list(status.saturated) == [True] * 6  # safe output 0 rad/s sits at command_min
+        mark = len(r.statuses)
+        pumping[stopped] = True
+        r.spin_until(lambda: not r.statuses[-1].failsafe, what=f"recovery after {stopped} resumes")
+        assert r.statuses[-1].feasible
+        # from failsafe to recovery no allocated command slipped through
+        between = r.statuses[mark:-1]
+        assert all(s.failsafe for s in between)
+    # every transition logged once: start + 2 stale episodes; 2 recoveries + the first allocation
+    r.spin_until(lambda: len(r.log_lines("failsafe cleared")) >= 3, what="recovery logs")
+    assert len(r.log_lines("failsafe: commanding the safe output")) == 3
+    assert len(r.log_lines("failsafe cleared")) == 3
+
+
+def test_bad_input_is_rejected_and_the_last_good_kept(rig) -> None:
+    r = rig(parameters=SLOW_WATCHDOG)
+    s1, s2, s3, s4 = (T0 + k * DT for k in range(4))
+    tilted = rotated(LEVEL, "y", 0.3)
+    r.send(s1, LEVEL)
+    r.wait_answer(s1)
+    r.send_odom(s2, LEVEL)
+    r.send_force(s2, (math.nan, 0.0, AIRFRAME.weight))  # rejected: latest force stays s1
+    r.send_torque(s2)
+    r.send_force(s2, (0.0, 0.0, AIRFRAME.weight), frame="base_link")  # wrong frame: rejected too
+    r.send(s3, tilted)
+    r.wait_answer(s3)
+    bad = odom_to_msg(s4, VehicleState(attitude=LEVEL))
+    bad.pose.pose.orientation.w = 2.0  # non-unit quaternion: rejected, latest good (s3) used
+    r.odom.publish(bad)
+    r.send_force(s4)
+    r.send_torque(s4)
+    command, _ = r.wait_answer(s4)
+    np.testing.assert_allclose(command.values, core(tilted).commands, rtol=1e-12, atol=1e-9)
+    assert r.allocated_stamps() == [s1, s3, s4]
+    r.spin_until(lambda: r.log_lines("rejected"), what="rejection warning")
+    assert any("NaN" in entry.msg for entry in r.log_lines("force_cmd rejected"))
+    assert any("unit quaternion" in entry.msg for entry in r.log_lines("odom rejected"))
+
+
+def test_failed_rotor_is_held_at_the_safe_command(rig) -> None:
+    r = rig(parameters=[*SLOW_WATCHDOG, Parameter("failed_rotors", value=[2])])
+    r.send(T0, LEVEL)
+    command, status = r.wait_answer(T0)
+    expected = core(LEVEL, failed=[1])
+    assert command.values[1] == AIRFRAME.safe_command[1] == 0.0
+    np.testing.assert_allclose(command.values, expected.commands, atol=1e-6)
+    # five rotors cannot make every wrench: the weight is kept, the lateral force traded
+    assert not expected.feasible and expected.method == "prioritized"
+    assert status.saturated[1] and not status.feasible and status.method == "prioritized"
+    assert "traded force across up" in status.reason and "failed rotors: 2" in status.reason, status.reason
+    np.testing.assert_allclose(status.achieved.force.z, expected.achieved_wrench[2], atol=1e-6)
+
+
+def test_parameters_are_validated_at_start_and_live(rig) -> None:
+    r = rig(parameters=SLOW_WATCHDOG)
+    node = r.allocator
+    for name, value, text in (("allocation.method", "pseudo", "allocation.method"),
+                              ("allocation.up_source", "down", "allocation.up_source"),
+                              ("failed_rotors", [7], "failed_rotors"),
+                              ("failed_rotors", [1, 2, 3, 4, 5, 6], "every rotor"),
+                              ("odom_timeout", -1.0, "odom_timeout"),
+                              ("failsafe_rate", 0.0, "failsafe_rate"),
+                              ("airframe.mass", 6.0, "restart")):
+        result = node.set_parameters([Parameter(name, value=value)])[0]
+        assert not result.successful and text in result.reason, (name, result.reason)
+    assert node.get_parameter("allocation.method").value == "auto"
+    assert node.set_parameters([Parameter("failsafe_rate", value=50.0)])[0].successful
+    assert node._watchdog.timer_period_ns == 20_000_000  # the steady-clock watchdog was re-made
+    upside_down = rotated(LEVEL, "x", math.pi)
+    # prioritized on a feasible wrench: still exact, reported as prioritized
+    assert node.set_parameters([Parameter("allocation.method", value="prioritized")])[0].successful
+    r.send(T0, LEVEL)
+    command, status = r.wait_answer(T0)
+    assert status.method == "prioritized" and status.feasible
+    np.testing.assert_allclose(command.values, core(LEVEL).commands, rtol=1e-6)
+    # exact: the clipped baseline (comparison mode) on the infeasible case
+    assert node.set_parameters([Parameter("allocation.method", value="exact")])[0].successful
+    r.send(T0 + DT, upside_down)
+    command, status = r.wait_answer(T0 + DT)
+    expected = core(upside_down, method="exact")
+    np.testing.assert_allclose(command.values, expected.commands, atol=1e-9)
+    assert status.method == "exact" and not status.feasible and "clipped" in status.reason
+    r.spin_until(lambda: r.log_lines("comparison mode"), what="exact-mode warning")
+    # bad start-up values are refused with the parameter named
+    with pytest.raises(ValueError, match="allocation.method"):
+        AllocatorNode(context=node.context, parameter_overrides=[Parameter("allocation.method", value="bogus")])
+
+
+def test_variable_pitch_airframe_commands_collective_pitch(rig) -> None:
+    path = config_dir() / "airframes" / "paper_hexrotor_variable_pitch.yaml"
+    airframe = load_airframe(path)
+    overrides = [Parameter(k, value=v) for k, v in read_params_file(path).items() if k.startswith("airframe.")]
+    r = rig(parameters=[*SLOW_WATCHDOG, *overrides])
+    level = level_attitude(0.0, reference_plane_normal(airframe))
+    force = np.array([0.0, 0.0, airframe.weight])
+    r.send(T0, level, force, (0.05, 0.0, -0.02))
+    command, status = r.wait_answer(T0)
+    r_t = Rotation.from_quat(level).inv()
+    expected = Allocator(airframe).allocate(np.concatenate([r_t.apply(force), [0.05, 0.0, -0.02]]),
+                                            up=r_t.apply([0.0, 0.0, 1.0]))
+    assert command.mode == RotorCommand.MODE_COLLECTIVE_PITCH and status.feasible
+    np.testing.assert_allclose(command.values, expected.commands, atol=1e-9)
+
+
+def test_namespace_is_remappable(rig) -> None:
+    r = rig(parameters=SLOW_WATCHDOG, cli_args=["--ros-args", "-r", "__ns:=/hex1"])
+    assert r.allocator.get_fully_qualified_name() == "/hex1/allocator"
+    names = dict(r.allocator.get_topic_names_and_types())
+    assert "/hex1/rotor_cmd" in names and "/hex1/allocation/status" in names
+    r.send(T0, LEVEL)  # the probe lives in /hex1 too
+    r.wait_answer(T0)
+
+
+@pytest.mark.system
+def test_installed_executable_runs_with_params_file_and_namespace(rclpy_context, processes) -> None:
+    """`hexrotor run hexrotor_control allocator` + a params file + __ns remap; exits on Ctrl-C."""
+    proc = processes.start("allocator", [
+        "hexrotor", "run", "hexrotor_control", "allocator", "--ros-args",
+        "--params-file", str(config_dir() / "allocator.yaml"), "-r", "__ns:=/hex2", "-p", "failsafe_rate:=50.0"])
+    from rclpy.experimental import EventsExecutor
+
+    probe = rclpy.create_node("probe", namespace="/hex2", context=rclpy_context)
+    statuses: list[AllocationStatus] = []
+    probe.create_subscription(AllocationStatus, "allocation/status", statuses.append, STATUS_QOS)
+    executor = EventsExecutor(context=rclpy_context)
+    executor.add_node(probe)
+    try:
+        def spun() -> bool:
+            executor.spin_once(timeout_sec=0.01)
+            return len(statuses) >= 5 or proc.poll() is not None
+
+        wait_for(spun, 30.0, interval=0.0, what="failsafe status from the allocator process")
+        assert proc.poll() is None, processes.dump_logs()
+        assert all(s.failsafe and "never received" in s.reason for s in statuses)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=10) == 0, processes.dump_logs()
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
