@@ -16,12 +16,9 @@ once each way. Bad input is rejected with a rate-limited warning; the last good 
 """
 from __future__ import annotations
 
-import sys
 import time
 
 import numpy as np
-import rclpy
-import rclpy.executors
 from geometry_msgs.msg import WrenchStamped
 from hexrotor_msgs.msg import AllocationStatus, RotorCommand
 from nav_msgs.msg import Odometry
@@ -47,8 +44,8 @@ from hexrotor_control.ros_common import (
     set_parameters_result,
 )
 from hexrotor_control.ros_convert import InvalidMessage, fill_vector, odom_from_msg, set_stamp, wrench_from_msg
+from hexrotor_control.ros_setpoints import run_node
 
-SPIN_TIMEOUT = 0.1  # s: executor wake-up bound (Ctrl-C latency)
 EXACT_WARNING = ("allocation.method=exact: the plain eq. 43 inverse with commands CLIPPED to the limits - "
                  "a comparison mode that loses the vehicle when the wrench is infeasible (Sec. VIII.C)")
 
@@ -231,45 +228,10 @@ class AllocatorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return spin_node(AllocatorNode, args)
-
-
-def spin_node(node_factory, args: list[str] | None = None) -> int:
-    """``ros_common.node_main`` with the executor spun by ``spin_once(timeout)``.
-
-    Why not node_main itself: its ``EventsExecutor.spin()`` (Jazzy PyPI wheels, rclpy 7.1.x)
-    never dispatches a callback - no subscription, no timer, so no failsafe - and ignores SIGINT,
-    while ``spin_once(timeout_sec=...)`` in a loop works (verified). Go back to node_main once it
-    spins that way.
-    """
-    rclpy.init(args=args if args is not None else sys.argv)
-    node = None
-    status = 0
-    try:
-        node = node_factory()
-        try:
-            from rclpy.experimental import EventsExecutor
-
-            executor = EventsExecutor()
-        except ImportError:  # pragma: no cover - older rclpy
-            from rclpy.executors import SingleThreadedExecutor
-
-            executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=SPIN_TIMEOUT)
-    except KeyboardInterrupt:
-        pass
-    except (ValueError, OSError) as exc:  # bad configuration: say so, no traceback
-        print(f"{getattr(node, 'get_name', lambda: 'allocator')()}: {exc}", file=sys.stderr)
-        status = 2
-    except rclpy.executors.ExternalShutdownException:
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
+    # ros_setpoints.run_node = ros_common.node_main spun with spin_once: the wheels'
+    # EventsExecutor.spin() never runs timers (no watchdog) and ignores Ctrl-C. Use node_main
+    # once it is fixed.
+    return run_node(AllocatorNode, args)
 
 
 if __name__ == "__main__":
