@@ -5,6 +5,16 @@
 # ROS 2 parameter files cannot hold empty lists, so "no failures" is failure_rotors: [0].
 simulator:
   ros__parameters:
+    # How the node runs (hexrotor_sim.sim_config.RunConfig; the node docstring has the protocol).
+    mode: realtime                       # realtime (wall timer paces the physics) | lockstep
+                                         # (one control period per rotor_cmd answering the last odom)
+    control_rate: 200.0                  # Hz, odometry rate = one control period (5 ms)
+    publish_clock: false                 # publish /clock (sim time) for nodes with use_sim_time
+    lockstep_timeout: 1.0                # s wall, lockstep: wait this long for an answer, then
+                                         # advance anyway with the last command and report it
+    start_hovering: false                # true: rotors start at the level-hover commands of the
+                                         # initial attitude (initial_position may then be in the air)
+    duration: 0.0                        # s of sim time after which the node exits 0; 0 = forever
     simulation:
       dt: 0.001                          # s, fixed RK4 step (1 kHz)
       ground:
@@ -26,5 +36,5 @@ simulator:
       failure_times: [0.0]               # s, when each listed rotor fails (parallel list)
       external_force: [0.0, 0.0, 0.0]    # N, constant extra force, ENU
       external_torque: [0.0, 0.0, 0.0]   # N m, constant extra torque, body axes
-      initial_position: [0.0, 0.0, 0.0]  # m, ENU start position (on the ground)
+      initial_position: [0.0, 0.0, 0.0]  # m, ENU start position (on the ground unless start_hovering)
       initial_yaw: 0.0                   # rad, heading about world up from the level attitude

@@ -30,12 +30,32 @@ Keys (SI units; defaults in :func:`default_simulation_params`):
 ``simulation.initial_position``        [3] m, ENU start position
 ``simulation.initial_yaw``             rad, start heading about world up, applied to the
                                        level attitude (reference plane horizontal)
+
+How the simulator node runs (no ``simulation.`` prefix; :class:`RunConfig`,
+:func:`run_config_from_params`, defaults in :func:`default_run_params`):
+
+``mode``              ``realtime`` (a wall timer paces the physics) or ``lockstep`` (one control
+                      period per answering ``rotor_cmd``); default ``realtime``
+``control_rate``      Hz, odometry publish rate = one control period (default 200); the period
+                      is rounded to whole nanoseconds so that stamps are exact
+``publish_clock``     bool, publish ``/clock`` (sim time) (default false)
+``lockstep_timeout``  s wall, lockstep: how long to wait for an answer (default 1.0)
+``start_hovering``    bool, start with the rotors at the level-hover commands of the initial
+                      attitude (:func:`hover_start_state`) (default false)
+``duration``          s sim time after which the node exits 0; 0 = run forever (default 0)
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
+
+import numpy as np
+
+from hexrotor_sim.state import VehicleState, level_quaternion, quaternion_to_matrix
+
+if TYPE_CHECKING:  # no import cost (and no allocation/quadprog dependency) for the core
+    from hexrotor_control.airframe import Airframe
 
 PREFIX = "simulation."
 Vector3 = tuple[float, float, float]
@@ -267,4 +287,125 @@ def simulation_config_from_params(params: Mapping[str, Any]) -> SimulationConfig
         external_torque=_vector3(params, "external_torque"),
         initial_position=_vector3(params, "initial_position"),
         initial_yaw=_number(params, "initial_yaw"),
+    )
+
+
+# ------------------------------------------------------------------ running the node
+RUN_MODES: tuple[str, ...] = ("realtime", "lockstep")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """How the simulator node paces and ends a run (module docstring for the keys)."""
+
+    mode: str = "realtime"  # realtime | lockstep
+    control_rate: float = 200.0  # Hz, odometry rate = one control period
+    publish_clock: bool = False
+    lockstep_timeout: float = 1.0  # s wall
+    start_hovering: bool = False
+    duration: float = 0.0  # s sim time, 0 = forever
+
+    def __post_init__(self) -> None:
+        if self.mode not in RUN_MODES:
+            raise ValueError(f"mode: expected one of {', '.join(RUN_MODES)}, got {self.mode!r}")
+        _check_run_positive("control_rate", self.control_rate)
+        if round(1e9 / self.control_rate) < 1:
+            raise ValueError(f"control_rate: {self.control_rate} Hz is above 1 GHz")
+        _check_run_positive("lockstep_timeout", self.lockstep_timeout)
+        if not math.isfinite(self.duration) or self.duration < 0.0:
+            raise ValueError(f"duration: must be finite and non-negative (0 = forever), got {self.duration}")
+
+    @property
+    def control_period_ns(self) -> int:
+        """One control period in whole nanoseconds: odometry stamp k is exactly k times this."""
+        return round(1e9 / self.control_rate)
+
+    @property
+    def duration_ns(self) -> int:
+        """``duration`` in nanoseconds (0 = forever)."""
+        return round(self.duration * 1e9)
+
+
+def default_run_params() -> dict[str, Any]:
+    """Defaults of the node's own (unprefixed) keys."""
+    defaults = RunConfig()
+    return {
+        "mode": defaults.mode,
+        "control_rate": defaults.control_rate,
+        "publish_clock": defaults.publish_clock,
+        "lockstep_timeout": defaults.lockstep_timeout,
+        "start_hovering": defaults.start_hovering,
+        "duration": defaults.duration,
+    }
+
+
+def _check_run_positive(key: str, value: float) -> None:
+    if not math.isfinite(value) or value <= 0.0:
+        raise ValueError(f"{key}: must be positive and finite, got {value}")
+
+
+def _run_value(params: Mapping[str, Any], key: str) -> Any:
+    return params.get(key, default_run_params()[key])
+
+
+def _run_number(params: Mapping[str, Any], key: str) -> float:
+    value = _run_value(params, key)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{key}: expected a number, got {value!r}")
+    return float(value)
+
+
+def _run_boolean(params: Mapping[str, Any], key: str) -> bool:
+    value = _run_value(params, key)
+    if not isinstance(value, bool):
+        raise ValueError(f"{key}: expected true or false, got {value!r}")
+    return value
+
+
+def run_config_from_params(params: Mapping[str, Any]) -> RunConfig:
+    """Build a :class:`RunConfig`; missing keys take their defaults, bad ones raise ``ValueError``."""
+    mode = _run_value(params, "mode")
+    if not isinstance(mode, str):
+        raise ValueError(f"mode: expected one of {', '.join(RUN_MODES)}, got {mode!r}")
+    return RunConfig(
+        mode=mode,
+        control_rate=_run_number(params, "control_rate"),
+        publish_clock=_run_boolean(params, "publish_clock"),
+        lockstep_timeout=_run_number(params, "lockstep_timeout"),
+        start_hovering=_run_boolean(params, "start_hovering"),
+        duration=_run_number(params, "duration"),
+    )
+
+
+# ------------------------------------------------------------------ hover start
+def level_hover_commands(airframe: "Airframe", attitude: np.ndarray) -> np.ndarray:
+    """Rotor commands that hold the vehicle still at ``attitude`` (x, y, z, w, body -> world).
+
+    Body wrench = [R^T (m g e_z), 0]: the weight carried, no torque (eq. 52 at rest, ENU), solved
+    by :class:`hexrotor_control.allocation.Allocator` (eq. 43 for fixed pitch, eq. 31-34 for
+    variable pitch). Raises ``ValueError`` if the airframe cannot hover there within its limits.
+    """
+    from hexrotor_control.allocation import Allocator  # lazy: quadprog only when hovering
+
+    rotation = quaternion_to_matrix(attitude)
+    weight_body = rotation.T @ np.array([0.0, 0.0, float(airframe.mass) * float(airframe.gravity)])
+    result = Allocator(airframe).allocate(np.concatenate([weight_body, np.zeros(3)]))
+    if not result.feasible:
+        raise ValueError(
+            f"start_hovering: airframe {airframe.name!r} cannot hover at its initial attitude within its "
+            f"command limits (unallocated wrench {np.round(result.unallocated_wrench, 6).tolist()})"
+        )
+    return result.commands
+
+
+def hover_start_state(airframe: "Airframe", config: SimulationConfig) -> VehicleState:
+    """Initial state for ``start_hovering``: at ``initial_position`` (may be above the ground),
+    level at ``initial_yaw``, at rest, rotors already at :func:`level_hover_commands`."""
+    attitude = level_quaternion(airframe.axes, config.initial_yaw)
+    return VehicleState(
+        position=config.initial_position,
+        velocity=np.zeros(3),
+        attitude=attitude,
+        body_rate=np.zeros(3),
+        rotor=level_hover_commands(airframe, attitude),
     )

@@ -1,0 +1,321 @@
+"""simulator node: rotor_cmd in, odometry out, the dynamics core (``hexrotor_sim.dynamics``) between.
+
+Thin: parameters, message conversions, calls into :class:`~hexrotor_sim.dynamics.Simulator`,
+publishing. The physics (paper eq. 48-52, 71, motor lag, ground, disturbances) is the core's.
+
+Node ``simulator``, default namespace ``/hexrotor`` (``-r __ns:=/hex1`` moves it); every topic
+name is relative.
+
+Subscribes
+    ``rotor_cmd`` (hexrotor_msgs/RotorCommand, STREAM_QOS): one command per rotor. Rejected with a
+    throttled warning, keeping the last good command, when ``values`` has the wrong length, when
+    ``mode`` does not match the airframe (fixed_pitch <-> MODE_ROTOR_SPEED, variable_pitch <->
+    MODE_COLLECTIVE_PITCH) or when a value is NaN/Inf. Until the first good command the rotors
+    are held at their initial state: the airframe's ``safe_command``, or the level-hover
+    commands with ``start_hovering``.
+
+Publishes (all stamped with the sim time t_k = k * control period, in whole nanoseconds)
+    ``odom`` (nav_msgs/Odometry, STREAM_QOS): the core's ``measure()`` (configured odometry
+    noise) of the state, frame ``odom`` (ENU), child ``base_link`` (REP-105 twist).
+    ``rotor_state`` (sensor_msgs/JointState): ``rotor_1`` .. ``rotor_m``; fixed pitch:
+    ``velocity`` = actual rotor speed (rad/s, after the motor lag); variable pitch: ``position``
+    = actual collective pitch (rad), ``velocity`` = the airframe's ``fixed_speed`` (rad/s).
+    ``applied_wrench`` (geometry_msgs/WrenchStamped, frame ``base_link``): the core's
+    ``applied_wrench`` (rotors + drag + external, no gravity).
+    ``/clock`` (rosgraph_msgs/Clock) when ``publish_clock``: the simulator is then the clock
+    source for nodes with ``use_sim_time``.
+    ``simulator/status`` (diagnostic_msgs/DiagnosticStatus, STATUS_QOS), 1 Hz wall and on every
+    lockstep event: mode, sim_time, steps, lockstep_timeouts, rejected_commands, waiting.
+
+Parameters
+    ``airframe.*`` (``declare_airframe``), ``simulation.*`` (``hexrotor_sim.sim_config``) and the
+    run keys ``mode``, ``control_rate``, ``publish_clock``, ``lockstep_timeout``,
+    ``start_hovering``, ``duration``, all with defaults from ``config/simulation.yaml`` (section
+    ``simulator``; units there and in ``sim_config``). Bad values: ``ValueError`` -> one line, exit 2.
+
+realtime
+    A wall (steady-clock) timer at ``control_rate`` advances the physics one control period with
+    the latest command, then publishes (wall clock even with ``use_sim_time``: this node is the
+    clock source).
+
+lockstep (the allocator stamps each rotor_cmd with the odometry stamp it answers)
+    1. Publish odom(t_k), stamp t_k.
+    2. A rotor_cmd stamped exactly t_k is applied: advance one control period, k += 1, go to 1.
+       A valid rotor_cmd with any other stamp only becomes the latest command.
+    3. Before the FIRST answer: odom(t_0) is republished every ``lockstep_timeout`` (wall) with
+       a throttled "waiting for the control chain" info; the physics does not move.
+    4. After it: no answer within ``lockstep_timeout`` (wall) of publishing odom(t_k) -> advance
+       anyway with the latest command, count it (status ``lockstep_timeouts``) and warn.
+    Waiting never blocks the executor: a steady-clock watchdog timer checks the deadline, the
+    advance itself runs in the rotor_cmd callback. Each sample is measured once (noise drawn
+    once per step) and republished as is, so equal command sequences give bit-identical odometry.
+
+``duration`` > 0: when the sim time reaches it the node logs, stops advancing and shuts its
+context down, so the process exits 0.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from hexrotor_msgs.msg import RotorCommand
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+
+from hexrotor_control.airframe import Airframe
+from hexrotor_control.control import VehicleState as OdometryState
+from hexrotor_control.ros_common import STATUS_QOS, STREAM_QOS, config_defaults, declare_airframe, declare_from_defaults
+from hexrotor_control.ros_convert import BODY_FRAME, InvalidMessage, odom_to_msg, set_stamp, stamp_ns, wrench_to_msg
+from hexrotor_control.ros_setpoints import run_node
+from hexrotor_sim.dynamics import Simulator
+from hexrotor_sim.sim_config import (
+    RunConfig,
+    default_run_params,
+    default_simulation_params,
+    hover_start_state,
+    run_config_from_params,
+    simulation_config_from_params,
+)
+from hexrotor_sim.state import VehicleState
+
+NODE_NAME = "simulator"
+DEFAULT_NAMESPACE = "/hexrotor"
+LOCKSTEP = "lockstep"
+REALTIME = "realtime"
+COMMAND_MODES = {"fixed_pitch": RotorCommand.MODE_ROTOR_SPEED, "variable_pitch": RotorCommand.MODE_COLLECTIVE_PITCH}
+STATUS_PERIOD = 1.0  # s wall
+CLOCK_QOS = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE)
+LOG_THROTTLE = 1.0  # s
+
+
+def rotor_command_from_msg(msg: RotorCommand, airframe: Airframe) -> tuple[int, np.ndarray]:
+    """(stamp_ns, commands) of a rotor_cmd for ``airframe``; :class:`InvalidMessage` says why not."""
+    expected_mode = COMMAND_MODES[airframe.rotor_kind]
+    if msg.mode != expected_mode:
+        raise InvalidMessage(f"mode {msg.mode}, but the {airframe.rotor_kind} airframe takes mode {expected_mode}")
+    values = np.array(msg.values, dtype=float)
+    if values.size != airframe.rotor_count:
+        raise InvalidMessage(f"{values.size} values, but the airframe has {airframe.rotor_count} rotors")
+    if not np.all(np.isfinite(values)):
+        raise InvalidMessage("values contain NaN or Inf")
+    return stamp_ns(msg.header.stamp), values
+
+
+def odometry_state(state: VehicleState) -> OdometryState:
+    """The simulator's state (``body_rate``) as the control side's state (``angular_velocity``)."""
+    return OdometryState(position=state.position, velocity=state.velocity, attitude=state.attitude,
+                         angular_velocity=state.body_rate)
+
+
+def simulator_defaults() -> dict[str, object]:
+    """Every parameter the node declares besides ``airframe.*``: code defaults, then the config file."""
+    defaults: dict[str, object] = {**default_simulation_params(), **default_run_params()}
+    defaults.update(config_defaults("simulation.yaml", NODE_NAME))
+    return defaults
+
+
+class SimulatorNode(Node):
+    """The simulated vehicle on ROS: see the module docstring for topics, parameters and lockstep."""
+
+    def __init__(self, **kwargs) -> None:
+        kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
+        super().__init__(NODE_NAME, **kwargs)
+        self.airframe = declare_airframe(self)
+        params = declare_from_defaults(self, simulator_defaults())
+        self.run: RunConfig = run_config_from_params(params)
+        config = simulation_config_from_params(params)
+        start = hover_start_state(self.airframe, config) if self.run.start_hovering else None
+        self.simulator = Simulator(self.airframe, config, start)
+        self._command = self.simulator.rotor_speeds  # held until the first good rotor_cmd
+        self._period_ns = self.run.control_period_ns
+        self._step = 0
+        self._answered = False  # lockstep: the first answering rotor_cmd has arrived
+        self._finished = False
+        self._lockstep_timeouts = 0
+        self._rejected_commands = 0
+        self._published_at = 0.0  # monotonic s of the last publication of the current sample
+        self._outputs: tuple = ()
+
+        self._odom_pub = self.create_publisher(Odometry, "odom", STREAM_QOS)
+        self._rotor_state_pub = self.create_publisher(JointState, "rotor_state", STREAM_QOS)
+        self._wrench_pub = self.create_publisher(WrenchStamped, "applied_wrench", STREAM_QOS)
+        self._status_pub = self.create_publisher(DiagnosticStatus, "simulator/status", STATUS_QOS)
+        self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS) if self.run.publish_clock else None
+        self.create_subscription(RotorCommand, "rotor_cmd", self._on_rotor_cmd, STREAM_QOS)
+
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        if self.run.mode == REALTIME:
+            self.create_timer(self._period_ns * 1e-9, self._on_realtime_tick, clock=wall)
+        else:
+            self.create_timer(self._watchdog_period(), self._on_lockstep_watchdog, clock=wall)
+        self.create_timer(STATUS_PERIOD, self.publish_status, clock=wall)
+
+        self._prepare_outputs()
+        self._publish_outputs()
+        self.get_logger().info(
+            f"simulating airframe {self.airframe.name!r} ({self.airframe.rotor_count} {self.airframe.rotor_kind} "
+            f"rotors), {self.run.mode} at {1e9 / self._period_ns:g} Hz, dt {config.dt:g} s"
+            + (", starting at hover" if self.run.start_hovering else "")
+            + (f", for {self.run.duration:g} s" if self.run.duration_ns else ""))
+
+    # ------------------------------------------------------------------ state
+    @property
+    def sim_time_ns(self) -> int:
+        """Stamp of the current sample, t_k = k * control period."""
+        return self._step * self._period_ns
+
+    @property
+    def steps(self) -> int:
+        return self._step
+
+    @property
+    def lockstep_timeouts(self) -> int:
+        return self._lockstep_timeouts
+
+    @property
+    def rejected_commands(self) -> int:
+        return self._rejected_commands
+
+    @property
+    def finished(self) -> bool:
+        """``duration`` reached: no more advancing."""
+        return self._finished
+
+    @property
+    def waiting(self) -> bool:
+        """Lockstep, before the first answering command."""
+        return self.run.mode == LOCKSTEP and not self._answered
+
+    # ------------------------------------------------------------------ inputs
+    def _on_rotor_cmd(self, msg: RotorCommand) -> None:
+        try:
+            stamp, command = rotor_command_from_msg(msg, self.airframe)
+        except InvalidMessage as exc:
+            self._rejected_commands += 1
+            self.get_logger().warning(f"rotor_cmd rejected, keeping the last command: {exc}",
+                                      throttle_duration_sec=LOG_THROTTLE)
+            return
+        self._command = command
+        if self.run.mode == LOCKSTEP and stamp == self.sim_time_ns and not self._finished:
+            if not self._answered:
+                self._answered = True
+                self.get_logger().info("control chain answered: lockstep running")
+            self._advance()
+
+    def _on_realtime_tick(self) -> None:
+        if not self._finished:
+            self._advance()
+
+    def _on_lockstep_watchdog(self) -> None:
+        if self._finished or time.monotonic() - self._published_at < self.run.lockstep_timeout:
+            return
+        if not self._answered:
+            self.get_logger().info(
+                f"waiting for the control chain: no rotor_cmd stamped {self.sim_time_ns * 1e-9:.3f} s yet, "
+                "republishing odom", throttle_duration_sec=LOG_THROTTLE)
+            self._publish_outputs()
+            return
+        self._lockstep_timeouts += 1
+        self.get_logger().warning(
+            f"lockstep timeout: no rotor_cmd answered odom at {self.sim_time_ns * 1e-9:.3f} s within "
+            f"{self.run.lockstep_timeout:g} s; advanced with the last command ({self._lockstep_timeouts} timeouts)",
+            throttle_duration_sec=LOG_THROTTLE)
+        self._advance()
+        self.publish_status()
+
+    def _watchdog_period(self) -> float:
+        """Deadline check period: a tenth of the timeout, within 1 ms .. 50 ms."""
+        return min(max(self.run.lockstep_timeout / 10.0, 0.001), 0.05)
+
+    # ------------------------------------------------------------------ stepping
+    def _advance(self) -> None:
+        """One control period with the latest command, then publish sample k+1."""
+        self.simulator.advance(self._command, self._period_ns * 1e-9)
+        self._step += 1
+        self._prepare_outputs()
+        self._publish_outputs()
+        if self.run.duration_ns and self.sim_time_ns >= self.run.duration_ns:
+            self._finish()
+
+    def _finish(self) -> None:
+        self._finished = True
+        self.publish_status()
+        self.get_logger().info(f"simulated {self.sim_time_ns * 1e-9:g} s (duration reached): exiting")
+        self.context.try_shutdown()
+
+    # ------------------------------------------------------------------ outputs
+    def _prepare_outputs(self) -> None:
+        """Messages of the current sample, built (and the odometry noise drawn) once per step."""
+        stamp = self.sim_time_ns
+        odom = odom_to_msg(stamp, odometry_state(self.simulator.measure()))
+        wrench = self.simulator.applied_wrench
+        applied = wrench_to_msg(stamp, BODY_FRAME, wrench[:3], wrench[3:])
+        clock = None
+        if self._clock_pub is not None:
+            clock = ClockMsg()
+            clock.clock.sec, clock.clock.nanosec = divmod(stamp, 1_000_000_000)
+        self._outputs = (clock, self._rotor_state(stamp), applied, odom)
+
+    def _rotor_state(self, stamp: int) -> JointState:
+        msg = JointState()
+        set_stamp(msg.header, stamp)
+        msg.header.frame_id = BODY_FRAME
+        rotors = self.simulator.rotor_speeds
+        msg.name = [f"rotor_{i + 1}" for i in range(rotors.size)]
+        if self.airframe.rotor_kind == "variable_pitch":
+            msg.position = [float(v) for v in rotors]
+            msg.velocity = [float(self.airframe.fixed_speed)] * rotors.size
+        else:
+            msg.velocity = [float(v) for v in rotors]
+        return msg
+
+    def _publish_outputs(self) -> None:
+        """Clock first (sim-time nodes see the new time), odometry last (it triggers the chain)."""
+        clock, rotor_state, applied, odom = self._outputs
+        if clock is not None:
+            self._clock_pub.publish(clock)
+        self._rotor_state_pub.publish(rotor_state)
+        self._wrench_pub.publish(applied)
+        self._published_at = time.monotonic()
+        self._odom_pub.publish(odom)
+
+    def publish_status(self) -> None:
+        status = DiagnosticStatus()
+        status.name = self.get_fully_qualified_name()
+        status.hardware_id = self.airframe.name
+        status.level = DiagnosticStatus.WARN if self._lockstep_timeouts else DiagnosticStatus.OK
+        if self._finished:
+            status.message = "finished (duration reached)"
+        elif self.waiting:
+            status.message = "waiting for the control chain"
+        else:
+            status.message = f"{self.run.mode}: running"
+        if self._lockstep_timeouts:
+            status.message += f"; {self._lockstep_timeouts} lockstep timeouts"
+        values = {
+            "mode": self.run.mode,
+            "sim_time": f"{self.sim_time_ns * 1e-9:.9f}",
+            "steps": str(self._step),
+            "lockstep_timeouts": str(self._lockstep_timeouts),
+            "rejected_commands": str(self._rejected_commands),
+            "waiting": str(self.waiting).lower(),
+            "control_rate": f"{1e9 / self._period_ns:g}",
+        }
+        status.values = [KeyValue(key=key, value=value) for key, value in values.items()]
+        self._status_pub.publish(status)
+
+
+def main(args: list[str] | None = None) -> int:
+    # ros_setpoints.run_node = ros_common.node_main spun with spin_once: the wheels'
+    # EventsExecutor.spin() never runs timers and ignores Ctrl-C. Use node_main once it is fixed.
+    return run_node(SimulatorNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
