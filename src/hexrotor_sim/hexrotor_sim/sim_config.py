@@ -1,4 +1,4 @@
-"""Simulation settings: step size, ground plane, disturbances (no rclpy).
+"""Simulation settings: step size, ground plane, disturbances; node run settings; hover start (no rclpy).
 
 Read from flattened ROS 2 parameters under ``simulation.`` (``config/simulation.yaml``,
 section ``simulator:``), so the simulator node (declared parameters) and tools

@@ -203,10 +203,12 @@ class SimulatorNode(Node):
             return
         self._command = command
         if self.run.mode == LOCKSTEP and stamp == self.sim_time_ns and not self._finished:
-            if not self._answered:
-                self._answered = True
-                self.get_logger().info("control chain answered: lockstep running")
+            first_answer = not self._answered
+            self._answered = True
             self._advance()
+            if first_answer:
+                self.get_logger().info("control chain answered: lockstep running")
+                self.publish_status()
 
     def _on_realtime_tick(self) -> None:
         if not self._finished:
