@@ -68,7 +68,12 @@ def declare_airframe(node: Node) -> Airframe:
 
 
 def node_main(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Run one node until Ctrl-C/SIGTERM; EventsExecutor when available (DESIGN.md figures)."""
+    """Run one node until Ctrl-C/SIGTERM; bad configuration -> one line on stderr, status 2.
+
+    Spins EventsExecutor (DESIGN.md: lower latency and CPU than SingleThreadedExecutor) with a
+    ``spin_once`` loop: in the Jazzy rclpy wheels (7.1.6) ``EventsExecutor.spin()`` runs no
+    timers and ignores SIGINT/SIGTERM (it busy-loops at 100 % CPU), while ``spin_once`` does both.
+    """
     rclpy.init(args=args if args is not None else sys.argv)
     node = None
     status = 0
@@ -77,13 +82,14 @@ def node_main(node_factory: Callable[[], Node], args: list[str] | None = None) -
         try:
             from rclpy.experimental import EventsExecutor
 
-            executor = EventsExecutor()
+            executor = EventsExecutor(context=node.context)
         except ImportError:  # pragma: no cover - older rclpy
             from rclpy.executors import SingleThreadedExecutor
 
-            executor = SingleThreadedExecutor()
+            executor = SingleThreadedExecutor(context=node.context)
         executor.add_node(node)
-        executor.spin()
+        while node.context.ok():
+            executor.spin_once(timeout_sec=0.1)
     except KeyboardInterrupt:
         pass
     except (ValueError, OSError) as exc:  # bad configuration: say so, no traceback
