@@ -59,7 +59,7 @@ def rclpy_context(ros_domain_id: int) -> Iterator[object]:
 
 
 class ManagedProcesses:
-    """Processes started by a test; all are stopped (SIGINT, then SIGKILL) at teardown."""
+    """Processes started by a test; all are stopped (SIGTERM, then SIGKILL) at teardown."""
 
     def __init__(self, log_dir: Path) -> None:
         self.log_dir = log_dir

@@ -15,6 +15,8 @@ simulator:
     start_hovering: false                # true: rotors start at the level-hover commands of the
                                          # initial attitude (initial_position may then be in the air)
     duration: 0.0                        # s of sim time after which the node exits 0; 0 = forever
+    start_subscribers: 0                 # publish nothing and do not advance until odom has this many
+                                         # matched subscribers (e.g. 3: both controllers + the allocator)
     simulation:
       dt: 0.001                          # s, fixed RK4 step (1 kHz)
       ground:

@@ -41,10 +41,10 @@ from hexrotor_control.ros_common import (
     config_defaults,
     declare_airframe,
     declare_from_defaults,
+    node_main,
     set_parameters_result,
 )
 from hexrotor_control.ros_convert import InvalidMessage, fill_vector, odom_from_msg, set_stamp, wrench_from_msg
-from hexrotor_control.ros_setpoints import run_node
 
 EXACT_WARNING = ("allocation.method=exact: the plain eq. 43 inverse with commands CLIPPED to the limits - "
                  "a comparison mode that loses the vehicle when the wrench is infeasible (Sec. VIII.C)")
@@ -228,10 +228,7 @@ class AllocatorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    # ros_setpoints.run_node = ros_common.node_main spun with spin_once: the wheels'
-    # EventsExecutor.spin() never runs timers (no watchdog) and ignores Ctrl-C. Use node_main
-    # once it is fixed.
-    return run_node(AllocatorNode, args)
+    return node_main(AllocatorNode, args)
 
 
 if __name__ == "__main__":

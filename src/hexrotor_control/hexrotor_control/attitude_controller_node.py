@@ -17,10 +17,11 @@ from typing import Any, Mapping
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 
+from hexrotor_control.ros_common import node_main
 from hexrotor_control.attitude_reference import slew_limits_from_params
 from hexrotor_control.control import AttitudeController, VehicleState, attitude_gains_from_params
 from hexrotor_control.ros_convert import BODY_FRAME, wrench_to_msg
-from hexrotor_control.ros_setpoints import AttitudeShaper, ControllerNode, Reference, reference_mode, run_node
+from hexrotor_control.ros_setpoints import AttitudeShaper, ControllerNode, Reference, reference_mode
 
 _ZERO = np.zeros(3)
 
@@ -51,7 +52,7 @@ class AttitudeControllerNode(ControllerNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(AttitudeControllerNode, args)
+    return node_main(AttitudeControllerNode, args)
 
 
 if __name__ == "__main__":

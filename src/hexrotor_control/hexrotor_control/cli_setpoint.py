@@ -22,7 +22,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help="desired position, m, world frame odom (ENU)")
     cmd.add_argument("--attitude", nargs=4, type=float, metavar=("QX", "QY", "QZ", "QW"),
                      help="desired attitude quaternion x y z w (body -> world); omit for level, current yaw")
-    cmd.add_argument("--wait", type=float, default=10.0, help="s to wait for a subscriber (default 10)")
+    cmd.add_argument("--expect", type=int, default=2, metavar="N",
+                     help="subscribers to wait for (default 2: both controllers)")
+    cmd.add_argument("--wait", type=float, default=10.0, help="s to wait for them (default 10)")
     cmd.set_defaults(func=run_setpoint)
 
 
@@ -52,15 +54,16 @@ def run_setpoint(args: argparse.Namespace) -> int:
             msg.pose.orientation.w = 0.0  # all-zero: "level, current yaw"
         publisher.publish(msg)
         deadline = time.monotonic() + args.wait
-        while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+        while publisher.get_subscription_count() < args.expect and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
         count = publisher.get_subscription_count()
         linger = time.monotonic() + 1.0  # let the reliable, transient-local sample be delivered
         while time.monotonic() < linger:
             rclpy.spin_once(node, timeout_sec=0.05)
         topic = node.resolve_topic_name("setpoint/pose")
-        if count == 0:
-            raise CliError(f"no subscriber on {topic} within {args.wait:g} s (is the node set running?)")
+        if count < args.expect:
+            raise CliError(f"{count} subscriber(s) on {topic} after {args.wait:g} s, expected {args.expect}"
+                           " (is the node set running? --expect sets how many)")
         print(f"published setpoint to {topic} ({count} subscriber(s))")
         return 0
     finally:

@@ -17,7 +17,7 @@ from typing import IO
 from hexrotor_control.cli import CliError, find_executable
 from hexrotor_control.node_set import NODE_NAMES, params_files, ros_arguments, select
 
-STOP_GRACE = 5.0  # s between SIGINT and SIGKILL
+STOP_GRACE = 5.0  # s between SIGTERM and SIGKILL
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -107,11 +107,15 @@ def run_up(args: argparse.Namespace) -> int:
 
 
 def stop_process_groups(procs: list[subprocess.Popen], grace: float = STOP_GRACE) -> None:
-    """SIGINT every still-running process group, then SIGKILL whatever outlives ``grace`` s."""
+    """SIGTERM every still-running process group, then SIGKILL whatever outlives ``grace`` s.
+
+    SIGTERM, not SIGINT: a node still importing (before node_main handles signals) then ends
+    silently instead of printing a KeyboardInterrupt traceback; a running node stops cleanly.
+    """
     for proc in procs:
         if proc.poll() is None:
             try:
-                os.killpg(proc.pid, signal.SIGINT)
+                os.killpg(proc.pid, signal.SIGTERM)
             except ProcessLookupError:
                 pass
     deadline = time.monotonic() + grace

@@ -14,9 +14,10 @@ from typing import Any, Mapping
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 
+from hexrotor_control.ros_common import node_main
 from hexrotor_control.control import PositionController, VehicleState, position_gains_from_params
 from hexrotor_control.ros_convert import WORLD_FRAME, wrench_to_msg
-from hexrotor_control.ros_setpoints import ControllerNode, Reference, run_node
+from hexrotor_control.ros_setpoints import ControllerNode, Reference
 
 _ZERO = np.zeros(3)
 
@@ -42,7 +43,7 @@ class PositionControllerNode(ControllerNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(PositionControllerNode, args)
+    return node_main(PositionControllerNode, args)
 
 
 if __name__ == "__main__":

@@ -7,12 +7,15 @@ the node's own section), so the files are the one source of truth; ``--params-fi
 """
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 from typing import Any, Callable, Mapping
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy)
 
 from hexrotor_control.airframe import Airframe, airframe_from_params
@@ -68,13 +71,18 @@ def declare_airframe(node: Node) -> Airframe:
 
 
 def node_main(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Run one node until Ctrl-C/SIGTERM; bad configuration -> one line on stderr, status 2.
+    """Run one node until Ctrl-C/SIGTERM (or the node shuts its context); exit status 0.
 
+    Bad configuration (ValueError/OSError while building the node) -> one line on stderr, 2.
     Spins EventsExecutor (DESIGN.md: lower latency and CPU than SingleThreadedExecutor) with a
     ``spin_once`` loop: in the Jazzy rclpy wheels (7.1.6) ``EventsExecutor.spin()`` runs no
-    timers and ignores SIGINT/SIGTERM (it busy-loops at 100 % CPU), while ``spin_once`` does both.
+    timers and ignores SIGINT/SIGTERM (it busy-loops at 100 % CPU). The signals are handled
+    here, not by rclpy's handler, so the loop ends between callbacks and the node is destroyed
+    before the context: no callback ever runs against a shut-down context.
     """
-    rclpy.init(args=args if args is not None else sys.argv)
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     status = 0
     try:
@@ -88,19 +96,19 @@ def node_main(node_factory: Callable[[], Node], args: list[str] | None = None) -
 
             executor = SingleThreadedExecutor(context=node.context)
         executor.add_node(node)
-        while node.context.ok():
+        while not stop.is_set() and node.context.ok():
             executor.spin_once(timeout_sec=0.1)
-    except KeyboardInterrupt:
-        pass
     except (ValueError, OSError) as exc:  # bad configuration: say so, no traceback
         print(f"{getattr(node, 'get_name', lambda: 'node')()}: {exc}", file=sys.stderr)
         status = 2
-    except rclpy.executors.ExternalShutdownException:
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return status
 
 

@@ -28,14 +28,11 @@ from __future__ import annotations
 
 import bisect
 import math
-import sys
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
-import rclpy
 import rclpy.clock
-import rclpy.executors
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -280,7 +277,7 @@ class ControllerNode(Node):
         defaults.update(config_defaults("control.yaml", node_name))  # the file wins over code defaults
         self.parameters = declare_from_defaults(self, defaults)
         for name, value in self.parameters.items():
-            check_parameter(name, value)  # a bad file or -p value: ValueError, run_node says which
+            check_parameter(name, value)  # a bad file or -p value: ValueError, node_main says which
         self.airframe = declare_airframe(self)
         self.tracker = SetpointTracker(reference_plane_normal(self.airframe))
         self.watchdog = ArrivalWatchdog(self.parameters["odom_timeout"])
@@ -308,6 +305,8 @@ class ControllerNode(Node):
         self.create_timer(WATCHDOG_PERIOD, self._on_watchdog, clock=self._steady)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
+        self.get_logger().info(f"{self.get_name()} running for airframe {self.airframe.name!r}: odom -> "
+                               f"{self.output.topic_name}")
 
     def _now_steady(self) -> float:
         return self._steady.now().nanoseconds * 1e-9
@@ -397,39 +396,3 @@ def _check_finite(msg: WrenchStamped) -> None:
     if not all(math.isfinite(v) for v in values):
         raise ValueError("the controller output is not finite")
 
-
-def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """:func:`hexrotor_control.ros_common.node_main`, but spinning with ``spin_once``.
-
-    In the Jazzy rclpy wheels (7.1.6) ``EventsExecutor.spin()`` never runs timers and never
-    returns on Ctrl-C/SIGTERM (``context.on_shutdown(executor.wake)`` blocks); a ``spin_once``
-    loop does both. To be folded into ``node_main`` by its owner.
-    """
-    rclpy.init(args=args if args is not None else sys.argv)
-    node = None
-    status = 0
-    try:
-        node = node_factory()
-        try:
-            from rclpy.experimental import EventsExecutor
-
-            executor = EventsExecutor(context=node.context)
-        except ImportError:  # pragma: no cover - older rclpy
-            from rclpy.executors import SingleThreadedExecutor
-
-            executor = SingleThreadedExecutor(context=node.context)
-        executor.add_node(node)
-        while node.context.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except KeyboardInterrupt:
-        pass
-    except (ValueError, OSError) as exc:  # bad configuration: say so, no traceback
-        print(f"{getattr(node, 'get_name', lambda: 'node')()}: {exc}", file=sys.stderr)
-        status = 2
-    except rclpy.executors.ExternalShutdownException:
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status

@@ -19,7 +19,7 @@ from hexrotor_control.attitude_reference import AttitudeSlew, SlewLimits
 from hexrotor_control.control import (AttitudeController, AttitudeGains, AttitudeReference, PositionController,
                                       PositionGains, PositionReference, VehicleState as ControlState)
 from hexrotor_sim.dynamics import Simulator
-from hexrotor_sim.sim_config import SimulationConfig
+from hexrotor_sim.sim_config import SimulationConfig, level_hover_commands
 from hexrotor_sim.state import VehicleState, quaternion_to_matrix
 
 
@@ -63,12 +63,8 @@ class Trace:
 
 def hover_state(airframe: Airframe, position: np.ndarray, attitude: np.ndarray) -> VehicleState:
     """At rest at ``position``/``attitude`` with the rotors already at the hover commands."""
-    body_force = quaternion_to_matrix(attitude).T @ np.array([0.0, 0.0, airframe.weight])
-    hover = Allocator(airframe).allocate(np.concatenate([body_force, np.zeros(3)]))
-    if not hover.feasible:
-        raise ValueError("hover is not feasible at that attitude within the rotor limits")
     return VehicleState(position=position, velocity=np.zeros(3), attitude=attitude,
-                        body_rate=np.zeros(3), rotor=hover.commands)
+                        body_rate=np.zeros(3), rotor=level_hover_commands(airframe, attitude))
 
 
 class ControlChain:

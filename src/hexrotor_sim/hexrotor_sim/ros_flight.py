@@ -70,7 +70,7 @@ def fly(flight: Flight, namespace: str, log, mode: str = "lockstep") -> dict[str
     fill_quaternion(msg.pose.orientation, target_attitude)
     setpoint.publish(msg)
     params = [*flight.params, f"simulator:duration:={flight.duration}", f"simulator:mode:={mode}",
-              "simulator:start_hovering:=true",
+              "simulator:start_hovering:=true", "simulator:start_subscribers:=4",
               f"simulator:simulation.initial_position:=[{START[0]},{START[1]},{START[2]}]"]
     chain = _up(["position_controller", "attitude_controller", "allocator"], flight.airframe, params, namespace, log)
     simulator = None

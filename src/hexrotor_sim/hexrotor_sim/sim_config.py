@@ -304,6 +304,7 @@ class RunConfig:
     lockstep_timeout: float = 1.0  # s wall
     start_hovering: bool = False
     duration: float = 0.0  # s sim time, 0 = forever
+    start_subscribers: int = 0  # wait for this many odom subscribers before the first sample
 
     def __post_init__(self) -> None:
         if self.mode not in RUN_MODES:
@@ -314,6 +315,9 @@ class RunConfig:
         _check_run_positive("lockstep_timeout", self.lockstep_timeout)
         if not math.isfinite(self.duration) or self.duration < 0.0:
             raise ValueError(f"duration: must be finite and non-negative (0 = forever), got {self.duration}")
+        if isinstance(self.start_subscribers, bool) or not isinstance(self.start_subscribers, int) \
+                or self.start_subscribers < 0:
+            raise ValueError(f"start_subscribers: expected a whole number >= 0, got {self.start_subscribers!r}")
 
     @property
     def control_period_ns(self) -> int:
@@ -336,6 +340,7 @@ def default_run_params() -> dict[str, Any]:
         "lockstep_timeout": defaults.lockstep_timeout,
         "start_hovering": defaults.start_hovering,
         "duration": defaults.duration,
+        "start_subscribers": defaults.start_subscribers,
     }
 
 
@@ -374,6 +379,7 @@ def run_config_from_params(params: Mapping[str, Any]) -> RunConfig:
         lockstep_timeout=_run_number(params, "lockstep_timeout"),
         start_hovering=_run_boolean(params, "start_hovering"),
         duration=_run_number(params, "duration"),
+        start_subscribers=_run_value(params, "start_subscribers"),
     )
 
 

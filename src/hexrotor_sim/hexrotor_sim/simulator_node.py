@@ -30,7 +30,7 @@ Publishes (all stamped with the sim time t_k = k * control period, in whole nano
 Parameters
     ``airframe.*`` (``declare_airframe``), ``simulation.*`` (``hexrotor_sim.sim_config``) and the
     run keys ``mode``, ``control_rate``, ``publish_clock``, ``lockstep_timeout``,
-    ``start_hovering``, ``duration``, all with defaults from ``config/simulation.yaml`` (section
+    ``start_hovering``, ``duration``, ``start_subscribers``, all with defaults from ``config/simulation.yaml`` (section
     ``simulator``; units there and in ``sim_config``). Bad values: ``ValueError`` -> one line, exit 2.
 
 realtime
@@ -70,9 +70,9 @@ from sensor_msgs.msg import JointState
 
 from hexrotor_control.airframe import Airframe
 from hexrotor_control.control import VehicleState as OdometryState
-from hexrotor_control.ros_common import STATUS_QOS, STREAM_QOS, config_defaults, declare_airframe, declare_from_defaults
+from hexrotor_control.ros_common import (STATUS_QOS, STREAM_QOS, config_defaults, declare_airframe,
+                                         declare_from_defaults, node_main)
 from hexrotor_control.ros_convert import BODY_FRAME, InvalidMessage, odom_to_msg, set_stamp, stamp_ns, wrench_to_msg
-from hexrotor_control.ros_setpoints import run_node
 from hexrotor_sim.dynamics import Simulator
 from hexrotor_sim.sim_config import (
     RunConfig,
@@ -156,8 +156,11 @@ class SimulatorNode(Node):
             self.create_timer(self._watchdog_period(), self._on_lockstep_watchdog, clock=wall)
         self.create_timer(STATUS_PERIOD, self.publish_status, clock=wall)
 
-        self._prepare_outputs()
-        self._publish_outputs()
+        self._started = self.run.start_subscribers == 0
+        if self._started:
+            self._start()
+        else:
+            self._start_timer = self.create_timer(0.01, self._on_start_check, clock=wall)
         self.get_logger().info(
             f"simulating airframe {self.airframe.name!r} ({self.airframe.rotor_count} {self.airframe.rotor_kind} "
             f"rotors), {self.run.mode} at {1e9 / self._period_ns:g} Hz, dt {config.dt:g} s"
@@ -192,6 +195,18 @@ class SimulatorNode(Node):
         """Lockstep, before the first answering command."""
         return self.run.mode == LOCKSTEP and not self._answered
 
+    def _start(self) -> None:
+        """Publish the first sample: from here on the clock runs (real time) or steps (lockstep)."""
+        self._started = True
+        self._prepare_outputs()
+        self._publish_outputs()
+
+    def _on_start_check(self) -> None:
+        if self._odom_pub.get_subscription_count() >= self.run.start_subscribers:
+            self.destroy_timer(self._start_timer)
+            self.get_logger().info(f"{self._odom_pub.get_subscription_count()} odom subscribers: starting")
+            self._start()
+
     # ------------------------------------------------------------------ inputs
     def _on_rotor_cmd(self, msg: RotorCommand) -> None:
         try:
@@ -202,7 +217,7 @@ class SimulatorNode(Node):
                                       throttle_duration_sec=LOG_THROTTLE)
             return
         self._command = command
-        if self.run.mode == LOCKSTEP and stamp == self.sim_time_ns and not self._finished:
+        if self.run.mode == LOCKSTEP and self._started and stamp == self.sim_time_ns and not self._finished:
             first_answer = not self._answered
             self._answered = True
             self._advance()
@@ -211,11 +226,11 @@ class SimulatorNode(Node):
                 self.publish_status()
 
     def _on_realtime_tick(self) -> None:
-        if not self._finished:
+        if self._started and not self._finished:
             self._advance()
 
     def _on_lockstep_watchdog(self) -> None:
-        if self._finished or time.monotonic() - self._published_at < self.run.lockstep_timeout:
+        if not self._started or self._finished or time.monotonic() - self._published_at < self.run.lockstep_timeout:
             return
         if not self._answered:
             self.get_logger().info(
@@ -314,9 +329,7 @@ class SimulatorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    # ros_setpoints.run_node = ros_common.node_main spun with spin_once: the wheels'
-    # EventsExecutor.spin() never runs timers and ignores Ctrl-C. Use node_main once it is fixed.
-    return run_node(SimulatorNode, args)
+    return node_main(SimulatorNode, args)
 
 
 if __name__ == "__main__":

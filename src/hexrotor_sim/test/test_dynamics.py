@@ -471,7 +471,8 @@ def test_failure_of_a_missing_rotor_is_rejected(airframe):
 # --------------------------------------------------------------------------- configuration
 def test_shipped_simulation_yaml_is_the_defaults():
     params = read_params_file(config_dir() / "simulation.yaml", node_name="simulator")
-    assert set(params) == set(default_simulation_params())
+    # the node's own run keys (mode, control_rate, ...) are checked by test_simulator_node.py
+    assert {k for k in params if k.startswith("simulation.")} == set(default_simulation_params())
     assert simulation_config_from_params(params) == SimulationConfig()
     assert simulation_config_from_params({}) == SimulationConfig()
 

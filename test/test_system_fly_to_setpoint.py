@@ -1,5 +1,8 @@
 """System test: the four nodes as separate processes (`hexrotor up`, real time), a setpoint sent
-from the command line (`hexrotor setpoint`), and the vehicle gets there and holds."""
+from the command line (`hexrotor setpoint`), and the vehicle gets there and holds.
+
+The vehicle starts on the ground, as a real one does (the allocator commands the stop value
+until every input is fresh): the setpoint is a take-off to a point 2.5 m up and across."""
 from __future__ import annotations
 
 import subprocess
@@ -17,14 +20,12 @@ from hexrotor_control.ros_convert import odom_from_msg
 pytestmark = pytest.mark.system
 
 NS = "/systest"
-START = [0.0, 0.0, 2.0]
+START = [0.0, 0.0, 0.0]
 TARGET = np.array([1.0, -0.5, 2.5])
 
 
 def test_node_set_flies_to_a_command_line_setpoint_and_holds(processes, rclpy_context) -> None:
-    up = processes.start("up", ["hexrotor", "up", "--ns", NS,
-                                "-p", "simulator:start_hovering:=true",
-                                "-p", f"simulator:simulation.initial_position:=[{START[0]},{START[1]},{START[2]}]"])
+    up = processes.start("up", ["hexrotor", "up", "--ns", NS])
     node = rclpy.create_node("observer", namespace=NS, context=rclpy_context)
     executor = rclpy.executors.SingleThreadedExecutor(context=rclpy_context)
     executor.add_node(node)
@@ -39,8 +40,8 @@ def test_node_set_flies_to_a_command_line_setpoint_and_holds(processes, rclpy_co
         wait_for(check, timeout, interval=0.0, what=what)
 
     spin_until(lambda: len(latest) > 20, 30.0, "odometry from the simulator")
-    hover = latest[-1]
-    assert np.linalg.norm(hover - START) < 0.05, f"the vehicle should hover at the start, is at {hover}"
+    hover = latest[-1]  # resting on the ground at the start
+    assert np.linalg.norm(hover - START) < 1e-6, f"the vehicle should rest on the ground, is at {hover}"
 
     sent = subprocess.run(["hexrotor", "setpoint", "--ns", NS, "--position", *map(str, TARGET)],
                           capture_output=True, text=True, timeout=60)
