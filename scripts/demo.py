@@ -17,7 +17,7 @@ import numpy as np
 
 from hexrotor_control.linear_theory import attitude_loop, translational_loop
 from hexrotor_sim.ros_flight import Flight, fly
-from hexrotor_sim.scenarios import START, TRANSLATION_STEP, attitude_error_angle, step_axis
+from hexrotor_sim.scenarios import START, TRANSLATION_STEP, attitude_error_angle, attitude_progress, step_axis
 
 
 FLIGHTS = (
@@ -52,10 +52,10 @@ def report(flight: Flight, trace: dict[str, np.ndarray]) -> list[str]:
                      f" deviation {np.degrees(attitude_error_angle(attitude, trace['target_attitude']).max()):.4f} deg")
     else:
         error = attitude_error_angle(attitude, trace["target_attitude"])
-        angle0 = float(error[0])
+        progress, angle = attitude_progress(attitude, attitude[0], trace["target_attitude"])
         deviation = np.linalg.norm(position - START, axis=1)
         after10 = error[t >= 10.0]
-        r = step_axis(t, angle0 - error, 0.0, angle0)
+        r = step_axis(t, progress, 0.0, angle)
         theory = attitude_loop()
         lines.append(f"| zeta | omega_n rad/s | overshoot % | attitude error after 10 s (max) | final attitude error |"
                      f" peak position deviation | final position deviation | max Z deviation |")
@@ -66,6 +66,10 @@ def report(flight: Flight, trace: dict[str, np.ndarray]) -> list[str]:
                      f" {np.max(np.abs(position[:, 2] - START[2])):.4f} m |")
         lines.append(f"paper: zeta 0.25, omega_n 1.85; linear theory (with lag) zeta {theory.damping_ratio:.3f},"
                      f" omega_n {theory.natural_frequency:.3f}")
+        if trace["rotor_start"] is not None:
+            fmt = lambda v: " ".join(f"{x:.3f}" for x in v)  # noqa: E731
+            lines.append(f"rotors ({trace['rotor_unit']}) at the start: {fmt(trace['rotor_start'])}; "
+                         f"at the end: {fmt(trace['rotor_end'])}")
     return lines
 
 

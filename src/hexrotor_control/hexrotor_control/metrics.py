@@ -166,6 +166,10 @@ def fit_second_order(
         zeta0, w0 = second_order_from_peak(overshoot(z), peak_time(tau, z))
     except ValueError:
         zeta0, w0 = 0.9, 4.0 / max(settling_time(tau, z), 1e-3)
+    if not (math.isfinite(w0) and w0 > 0.0):  # never settled / no usable estimate: start at 1 rad/s
+        w0 = 1.0
+    if not math.isfinite(zeta0):
+        zeta0 = 0.9
 
     def response(x: np.ndarray) -> np.ndarray:
         pole = math.exp(x[3]) if extra_pole else math.inf  # x = (zeta, log w, gain[, log p])

@@ -16,6 +16,7 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
 
 from hexrotor_control.airframe import load_airframe
 from hexrotor_control.config_paths import airframe_path
@@ -62,6 +63,10 @@ def fly(flight: Flight, namespace: str, log, mode: str = "lockstep") -> dict[str
     executor.add_node(node)
     samples: list[tuple[int, np.ndarray, np.ndarray]] = []
     node.create_subscription(Odometry, "odom", lambda m: samples.append(_sample(m)), STREAM_QOS)
+    rotors: list[tuple[int, np.ndarray]] = []  # actual rotor commands (rad/s, or pitch rad)
+    pitch = airframe.rotor_kind == "variable_pitch"
+    node.create_subscription(JointState, "rotor_state", lambda m: rotors.append(
+        (stamp_ns(m.header.stamp), np.array(m.position if pitch else m.velocity))), STREAM_QOS)
     setpoint = node.create_publisher(PoseStamped, "setpoint/pose", SETPOINT_QOS)
     msg = PoseStamped()
     msg.header.frame_id = "odom"
@@ -92,7 +97,10 @@ def fly(flight: Flight, namespace: str, log, mode: str = "lockstep") -> dict[str
         context.try_shutdown()
     t = np.array([s[0] for s in samples]) * 1e-9
     order = np.argsort(t, kind="stable")
-    return {"time": t[order], "position": np.array([s[1] for s in samples])[order],
+    rotors.sort(key=lambda r: r[0])
+    return {"rotor_start": rotors[0][1] if rotors else None, "rotor_end": rotors[-1][1] if rotors else None,
+            "rotor_unit": "rad" if pitch else "rad/s",
+            "time": t[order], "position": np.array([s[1] for s in samples])[order],
             "attitude": np.array([s[2] for s in samples])[order], "target_attitude": target_attitude}
 
 

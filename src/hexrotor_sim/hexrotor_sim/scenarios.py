@@ -51,3 +51,15 @@ def step_axis(t: np.ndarray, y: np.ndarray, initial: float, target: float) -> Ax
 def attitude_error_angle(attitudes: np.ndarray, target: np.ndarray) -> np.ndarray:
     """Rotation angle (rad) between each attitude and the target."""
     return (Rotation.from_quat(attitudes).inv() * Rotation.from_quat(target)).magnitude()
+
+
+def attitude_progress(attitudes: np.ndarray, start: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, float]:
+    """The attitude step as a scalar response: rotation from ``start`` projected on the step's axis.
+
+    Returns (angle along the axis of the rotation start -> target at each sample, that rotation's
+    angle), both rad. Unlike the error magnitude, it is signed: an overshoot goes past the target.
+    """
+    step = (Rotation.from_quat(start).inv() * Rotation.from_quat(target)).as_rotvec()
+    angle = float(np.linalg.norm(step))
+    moved = (Rotation.from_quat(start).inv() * Rotation.from_quat(attitudes)).as_rotvec()
+    return moved @ (step / angle), angle

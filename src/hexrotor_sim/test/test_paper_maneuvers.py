@@ -10,10 +10,10 @@ import pytest
 
 from hexrotor_control.airframe import load_airframe
 from hexrotor_control.config_paths import airframe_path
-from hexrotor_control.linear_theory import translational_loop
+from hexrotor_control.linear_theory import attitude_loop, translational_loop
 from hexrotor_sim.closed_loop import LoopSettings, Setpoint, fly, hover_state
-from hexrotor_sim.scenarios import (START, TRANSLATION_STEP, attitude_error_angle, attitude_step_target, level,
-                                    step_axis)
+from hexrotor_sim.scenarios import (START, TRANSLATION_STEP, attitude_error_angle, attitude_progress,
+                                    attitude_step_target, level, step_axis)
 
 
 def _fly(name: str, target_attitude=None, step=np.zeros(3), duration=20.0, **settings):
@@ -49,7 +49,13 @@ def test_translation_holds_altitude_and_attitude(translation) -> None:
 
 
 def test_attitude_step_bidirectional_airframe_converges_without_infeasibility() -> None:
-    _, trace, target = _fly("paper_hexrotor_variable_pitch", attitude_step_target)
+    airframe, trace, target = _fly("paper_hexrotor_variable_pitch", attitude_step_target)
+    # the attitude step as a scalar (rotation along the step axis) vs the lagged linear theory
+    progress, angle = attitude_progress(trace["attitude"], level(airframe), target)
+    result = step_axis(trace["time"], progress, 0.0, angle)
+    theory = attitude_loop(2 * np.pi * 0.2, 2 * np.pi, airframe.motor_time_constant)
+    assert abs(result.damping_ratio - theory.damping_ratio) <= 0.02
+    assert abs(result.natural_frequency - theory.natural_frequency) <= 0.03 * theory.natural_frequency
     error = np.degrees(attitude_error_angle(trace["attitude"], target))
     assert error[-1] < 0.1
     assert all(trace["feasible"])
