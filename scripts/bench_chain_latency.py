@@ -100,6 +100,9 @@ def main() -> int:
         elapsed = time.monotonic() - start
         odom_rate = len(odom_arrival) / elapsed
         cmd_rate = len(cmd_arrival) / elapsed
+        stamps = sorted(set(odom_arrival) | set(cmd_arrival))
+        period_ns = min(np.diff(stamps)) if len(stamps) > 1 else 1
+        produced_rate = ((stamps[-1] - stamps[0]) / period_ns + 1) / elapsed  # samples the simulator made
         chain = [cmd_arrival[s] - odom_arrival[s] for s in cmd_arrival if s in odom_arrival]
         answered = len(chain) / max(1, len(odom_arrival))
         baseline = measure_baseline(node, executor)
@@ -127,7 +130,9 @@ def main() -> int:
         f"| baseline: one in-process DDS hop (same run) | {b50:.3f} | {b99:.3f} | {bmax:.3f} | {len(baseline)} |",
         f"| ratio chain / baseline | {c50 / b50:.1f}x | {c99 / b99:.1f}x | | |",
         "",
-        f"Achieved rates: odometry {odom_rate:.1f} Hz, rotor_cmd {cmd_rate:.1f} Hz; odometry samples answered {100 * answered:.1f} %.",
+        f"Achieved control rate (odometry samples the simulator produced per wall second, from their stamps):"
+        f" {produced_rate:.1f} Hz at a configured 200 Hz. Received by the observer: odometry {odom_rate:.1f} Hz,"
+        f" rotor_cmd {cmd_rate:.1f} Hz; of the odometry samples it received, {100 * answered:.1f} % were answered.",
         "",
         f"Machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
         f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC.",
