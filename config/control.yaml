@@ -1,9 +1,9 @@
-# Controller gains and rates (ROS 2 parameter file). Table 3 defaults; the laws are in
+# Controller gains (ROS 2 parameter file). The controllers run once per odometry sample (the
+# simulator's or the bridge's rate), so there is no controller rate here. Table 3 defaults; the laws are in
 # src/hexrotor_control/hexrotor_control/control.py (eq. 53, 55, 58, 59). Values are checked by
 # control.validate_gain (negative / NaN -> error naming the parameter), also on live changes.
 position_controller:
   ros__parameters:
-    control_rate: 100.0                    # Hz
     damping_ratio: 0.7                     # xi (Table 3, eq. 53-54)
     natural_frequency: 1.2566370614359172  # c = 2 pi 0.2 rad/s (Table 3)
     integral_gain: 0.0                     # k_i, 1/s^3, on int (r - r_d) dt; 0 = off (the paper has none)
@@ -11,12 +11,9 @@ position_controller:
     odom_timeout: 0.5                      # s: no odometry arrival for this long -> no output (integral reset)
 attitude_controller:
   ros__parameters:
-    control_rate: 200.0                    # Hz
     rate_gain: 1.2566370614359172          # d = 2 pi 0.2 1/s (Table 3, eq. 55-58); or [dx, dy, dz]
     attitude_gain: 6.283185307179586       # e = 2 pi 1/s (Table 3, Fig. 11); or [ex, ey, ez]
-    default_yaw: 0.0                       # rad: default setpoint = level attitude (R n_xyz = +z) with this yaw
-    slew:                                  # a step attitude setpoint is flown as a limited slew
-      enabled: true
+    slew:                                  # limits of the slew (reference.mode: slew)
       max_rate: 0.5                        # rad/s
       max_acceleration: 0.5                # rad/s^2
     reference:

@@ -7,7 +7,7 @@ zero), stamped with the odometry's stamp. Gains: ``config/control.yaml`` section
 ``attitude_controller`` (rate_gain, attitude_gain), changeable live. ``reference.mode``:
 ``step`` (the raw setpoint, as in the paper) or ``slew`` (the setpoint flown as a limited slew
 with Sec. VII feed-forward; limits ``slew.max_rate``, ``slew.max_acceleration``); the default is
-the config file's (``slew``). ``slew.enabled: false`` also selects ``step``. Stale odometry
+the config file's (``slew``). Stale odometry
 (``odom_timeout``): no output; on resume a slew restarts from the measured attitude.
 """
 from __future__ import annotations

@@ -266,8 +266,6 @@ _RULES: dict[str, tuple[float, bool, bool, str]] = {
     "integral_limit": (0.0, False, False, "number"),
     "rate_gain": (0.0, True, True, "number"),  # d > 0: eq. 58 divides by it
     "attitude_gain": (0.0, False, True, "number"),
-    "control_rate": (0.0, True, False, "number"),
-    "default_yaw": (-math.inf, False, False, "number"),
     "slew.enabled": (0.0, False, False, "bool"),
     "slew.max_rate": (0.0, True, False, "number"),
     "slew.max_acceleration": (0.0, True, False, "number"),
@@ -333,11 +331,6 @@ def attitude_gains_from_params(params: Mapping[str, Any], base: AttitudeGains | 
         rate_gain=_pick(params, "rate_gain", base.rate_gain),
         attitude_gain=_pick(params, "attitude_gain", base.attitude_gain),
     )
-
-
-def control_rate_from_params(params: Mapping[str, Any], default: float = 100.0) -> float:
-    """The ``control_rate`` (Hz) of a controller section."""
-    return float(_pick(params, "control_rate", default))
 
 
 def control_params_path() -> Path:

@@ -74,11 +74,8 @@ def check_parameter(name: str, value: Any) -> Any:
 
 
 def reference_mode(params: Mapping[str, Any]) -> str:
-    """Effective attitude reference mode: ``slew`` only if ``reference.mode`` is ``slew`` and
-    ``slew.enabled`` (the core's switch, also in control.yaml) is not false."""
-    mode = check_parameter("reference.mode", params.get("reference.mode", "slew"))
-    enabled = validate_gain("slew.enabled", params.get("slew.enabled", True))
-    return "slew" if mode == "slew" and enabled else "step"
+    """The attitude reference mode, ``reference.mode``: ``slew`` (default) or ``step``."""
+    return check_parameter("reference.mode", params.get("reference.mode", "slew"))
 
 
 # ---------------------------------------------------------------- setpoints (no rclpy)

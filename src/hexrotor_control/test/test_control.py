@@ -23,7 +23,6 @@ from hexrotor_control.control import (
     attitude_gains_from_params,
     attitude_lyapunov,
     body_rates_from_quaternion,
-    control_rate_from_params,
     load_control_params,
     mismatch_quaternion,
     position_gains_from_params,
@@ -389,8 +388,7 @@ def test_shipped_config_has_table3_defaults() -> None:
     assert ag.rate_gain == pytest.approx(2 * math.pi * 0.2) and ag.attitude_gain == pytest.approx(2 * math.pi)
     assert pg.integral_gain == 0.0
     assert sl == SlewLimits(enabled=True, max_rate=0.5, max_acceleration=0.5)
-    assert control_rate_from_params(pos) > 0 and control_rate_from_params(att) > 0
-    assert validate_gain("default_yaw", att["default_yaw"]) == 0.0
+    assert "control_rate" not in pos and "control_rate" not in att  # the controllers run per odometry sample
 
 
 @pytest.mark.parametrize(
@@ -406,7 +404,6 @@ def test_shipped_config_has_table3_defaults() -> None:
         ("rate_gain", [1.0, 1.0]),
         ("attitude_gain", -2.0),
         ("attitude_gain", "fast"),
-        ("control_rate", 0.0),
         ("slew.max_rate", -0.5),
         ("slew.enabled", 1.0),
         ("damping_ratio", True),
@@ -422,7 +419,6 @@ def test_bad_gains_rejected_naming_the_parameter(name: str, value: object) -> No
         "integral_limit": position_gains_from_params,
         "rate_gain": attitude_gains_from_params,
         "attitude_gain": attitude_gains_from_params,
-        "control_rate": control_rate_from_params,
     }.get(name, slew_limits_from_params)
     with pytest.raises(ValueError, match=name.replace(".", r"\.")):
         loader({name: value})
