@@ -154,9 +154,11 @@ class _Sample:
 class WrenchPairing:
     """Latest force/torque commands, recent odometry attitudes by stamp, arrival times.
 
-    A demand is ready when the latest force and the latest torque carry the same stamp s and
-    s is newer than the last demand taken. The force is rotated with the odometry of stamp s
-    if it is held, else with the latest odometry received.
+    A demand is ready when the latest force and the latest torque carry the same stamp s, s is
+    newer than the last demand taken, and the odometry of stamp s has arrived: the force is
+    rotated with that sample's attitude (the controllers' commands can overtake the odometry
+    on its way to the allocator; waiting for it keeps lockstep runs bit-for-bit repeatable). If
+    a newer odometry arrived instead (sample s lost), the latest odometry is used.
     """
 
     def __init__(self, history: int = ODOMETRY_HISTORY) -> None:
@@ -219,6 +221,8 @@ class WrenchPairing:
         attitude = self._attitudes.get(stamp)
         attitude_stamp = stamp
         if attitude is None:
+            if odometry.stamp_ns < stamp:
+                return None  # odometry s is still on its way
             attitude, attitude_stamp = odometry.value, odometry.stamp_ns
         self._last_taken = stamp
         return PairedDemand(

@@ -89,8 +89,10 @@ def test_pairing_needs_equal_stamps_newer_than_the_last() -> None:
     pairing.add_torque(11, torque, 0.0)
     assert pairing.take() is None  # force 10, torque 11
     pairing.add_force(11, force, 0.0)
+    assert pairing.take() is None  # odometry 11 not here yet: the commands overtook it, wait
+    pairing.add_odometry(12, IDENTITY, 0.0)  # a newer one came instead (11 lost): use the latest
     demand = pairing.take()
-    assert demand.stamp_ns == 11 and not demand.matched_odometry and demand.attitude_stamp_ns == 10
+    assert demand.stamp_ns == 11 and not demand.matched_odometry and demand.attitude_stamp_ns == 12
     pairing.add_force(9, force, 0.0)
     pairing.add_torque(9, torque, 0.0)
     assert pairing.take() is None  # older than the last taken

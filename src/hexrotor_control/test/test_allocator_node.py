@@ -222,9 +222,15 @@ def test_world_force_is_rotated_with_the_odometry_of_the_answered_stamp(rig) -> 
     np.testing.assert_allclose(wrench_of(status.demanded)[:3], Rotation.from_quat(tilted).inv().apply(force),
                                atol=1e-9)
     assert not np.allclose(command.values, core(yawed, force, torque).commands, atol=1.0)
-    # a stamp whose odometry is not held: the latest odometry's attitude
+    # commands for s3 overtook its odometry: no answer until it arrives ...
     r.send_force(s3, force)
     r.send_torque(s3, torque)
+    r.spin_until(lambda: r.allocator.pairing.force_stamp == s3 == r.allocator.pairing.torque_stamp,
+                 what="s3 commands received")
+    assert s3 not in r.allocated_stamps()
+    # ... or until a newer odometry shows s3's was lost: then the latest attitude is used
+    s4 = T0 + 3 * DT
+    r.send_odom(s4, yawed)
     command, _ = r.wait_answer(s3)
     np.testing.assert_allclose(command.values, core(yawed, force, torque).commands, rtol=1e-12, atol=1e-9)
 
@@ -312,10 +318,12 @@ def test_bad_input_is_rejected_and_the_last_good_kept(rig) -> None:
     r.send(s3, tilted)
     r.wait_answer(s3)
     bad = odom_to_msg(s4, VehicleState(attitude=LEVEL))
-    bad.pose.pose.orientation.w = 2.0  # non-unit quaternion: rejected, latest good (s3) used
+    bad.pose.pose.orientation.w = 2.0  # non-unit quaternion: rejected, the last good (s3) kept
     r.odom.publish(bad)
     r.send_force(s4)
     r.send_torque(s4)
+    r.spin_until(lambda: r.log_lines("odom rejected"), what="odom rejection")
+    r.send_odom(s4 + DT, tilted)  # the next good odometry: s4 is answered with the latest attitude
     command, _ = r.wait_answer(s4)
     np.testing.assert_allclose(command.values, core(tilted).commands, rtol=1e-12, atol=1e-9)
     assert r.allocated_stamps() == [s1, s3, s4]
