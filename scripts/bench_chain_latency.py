@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import signal
 import subprocess
 import sys
 import time
@@ -25,6 +24,7 @@ import numpy as np
 import rclpy
 from nav_msgs.msg import Odometry
 
+from hexrotor_control.cli_up import stop_process_groups
 from hexrotor_control.ros_common import STREAM_QOS
 from hexrotor_control.ros_convert import stamp_ns
 from hexrotor_msgs.msg import RotorCommand
@@ -107,12 +107,7 @@ def main() -> int:
         answered = len(chain) / max(1, len(odom_arrival))
         baseline = measure_baseline(node, executor)
     finally:
-        if up.poll() is None:
-            os.killpg(up.pid, signal.SIGINT)
-            try:
-                up.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                os.killpg(up.pid, signal.SIGKILL)
+        stop_process_groups([up], grace=15.0)
         node.destroy_node()
         rclpy.try_shutdown()
     c50, c99, cmax = percentiles(chain)

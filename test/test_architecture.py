@@ -42,3 +42,16 @@ def test_core_modules_do_not_import_rclpy() -> None:
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout.strip().splitlines()[-1]) == {}
+
+
+def test_launch_file_starts_the_shared_node_set() -> None:
+    # launch/launch_ros are not on PyPI, so the launch file cannot run here; it must at least
+    # compile and build its nodes from the one node-set definition `hexrotor up` uses.
+    import ast
+
+    source = (ROOT / "src/hexrotor_sim/launch/hexrotor.launch.py").read_text()
+    tree = ast.parse(source)
+    imported = {alias.name for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
+                and node.module == "hexrotor_control.node_set" for alias in node.names}
+    assert {"NODES", "params_files"} <= imported
+    assert any(isinstance(node, ast.FunctionDef) and node.name == "generate_launch_description" for node in tree.body)

@@ -6,8 +6,6 @@ sim time 0 with the same inputs; in lockstep the run is then bit-for-bit repeata
 """
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
 import time
 from dataclasses import dataclass
@@ -19,6 +17,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
 from hexrotor_control.airframe import load_airframe
+from hexrotor_control.cli_up import stop_process_groups
 from hexrotor_control.config_paths import airframe_path
 from hexrotor_control.ros_common import SETPOINT_QOS, STREAM_QOS
 from hexrotor_control.ros_convert import fill_quaternion, odom_from_msg, stamp_ns
@@ -43,13 +42,7 @@ def _up(only: list[str], airframe: str, params: list[str], namespace: str, log) 
 
 
 def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGINT)
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+    stop_process_groups([proc], grace=15.0)
 
 
 def fly(flight: Flight, namespace: str, log, mode: str = "lockstep") -> dict[str, np.ndarray]:
