@@ -31,7 +31,7 @@ def lockstep_runs(tmp_path_factory):
 
 def test_two_lockstep_runs_give_identical_odometry(ros_domain_id, lockstep_runs) -> None:
     first, second = lockstep_runs
-    assert len(first["time"]) == len(second["time"]) >= 8 * 200
+    assert len(first["time"]) == len(second["time"]) == 8 * 200 + 1  # every sample, t = 0 .. 8 s
     np.testing.assert_array_equal(first["time"], second["time"])
     np.testing.assert_array_equal(first["position"], second["position"])
     np.testing.assert_array_equal(first["attitude"], second["attitude"])

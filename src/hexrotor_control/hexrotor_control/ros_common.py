@@ -28,6 +28,13 @@ from hexrotor_control.params_file import read_params_file
 STREAM_QOS = QoSProfile(depth=5, history=QoSHistoryPolicy.KEEP_LAST,
                         reliability=QoSReliabilityPolicy.RELIABLE,
                         durability=QoSDurabilityPolicy.VOLATILE)
+# The simulator's and bridge's outputs, and recorders' subscriptions: the same, with a deep
+# history, so a slow recorder (a demo, a test, a bag) catches up instead of losing samples —
+# reliable keep-last only retransmits what the writer (and reader) history still holds. The
+# controllers subscribe with STREAM_QOS: for them the newest sample is what matters.
+RECORDED_STREAM_QOS = QoSProfile(depth=1000, history=QoSHistoryPolicy.KEEP_LAST,
+                                 reliability=QoSReliabilityPolicy.RELIABLE,
+                                 durability=QoSDurabilityPolicy.VOLATILE)
 # Setpoints: reliable + transient-local, so a setpoint published before the node starts (or
 # once from the command line) is still delivered.
 SETPOINT_QOS = QoSProfile(depth=1, history=QoSHistoryPolicy.KEEP_LAST,

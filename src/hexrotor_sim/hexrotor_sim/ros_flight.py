@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 from hexrotor_control.airframe import load_airframe
 from hexrotor_control.cli_up import stop_process_groups
 from hexrotor_control.config_paths import airframe_path
-from hexrotor_control.ros_common import SETPOINT_QOS, STREAM_QOS
+from hexrotor_control.ros_common import RECORDED_STREAM_QOS, SETPOINT_QOS
 from hexrotor_control.ros_convert import fill_quaternion, odom_from_msg, stamp_ns
 from hexrotor_sim.scenarios import START, attitude_step_target, level
 
@@ -55,11 +55,11 @@ def fly(flight: Flight, namespace: str, log, mode: str = "lockstep") -> dict[str
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
     samples: list[tuple[int, np.ndarray, np.ndarray]] = []
-    node.create_subscription(Odometry, "odom", lambda m: samples.append(_sample(m)), STREAM_QOS)
+    node.create_subscription(Odometry, "odom", lambda m: samples.append(_sample(m)), RECORDED_STREAM_QOS)
     rotors: list[tuple[int, np.ndarray]] = []  # actual rotor commands (rad/s, or pitch rad)
     pitch = airframe.rotor_kind == "variable_pitch"
     node.create_subscription(JointState, "rotor_state", lambda m: rotors.append(
-        (stamp_ns(m.header.stamp), np.array(m.position if pitch else m.velocity))), STREAM_QOS)
+        (stamp_ns(m.header.stamp), np.array(m.position if pitch else m.velocity))), RECORDED_STREAM_QOS)
     setpoint = node.create_publisher(PoseStamped, "setpoint/pose", SETPOINT_QOS)
     msg = PoseStamped()
     msg.header.frame_id = "odom"

@@ -15,7 +15,7 @@ Subscribes
     commands with ``start_hovering``.
 
 Publishes (all stamped with the sim time t_k = k * control period, in whole nanoseconds)
-    ``odom`` (nav_msgs/Odometry, STREAM_QOS): the core's ``measure()`` (configured odometry
+    ``odom`` (nav_msgs/Odometry, RECORDED_STREAM_QOS: reliable, keep-last 1000): the core's ``measure()`` (configured odometry
     noise) of the state, frame ``odom`` (ENU), child ``base_link`` (REP-105 twist).
     ``rotor_state`` (sensor_msgs/JointState): ``rotor_1`` .. ``rotor_m``; fixed pitch:
     ``velocity`` = actual rotor speed (rad/s, after the motor lag); variable pitch: ``position``
@@ -70,8 +70,8 @@ from sensor_msgs.msg import JointState
 
 from hexrotor_control.airframe import Airframe
 from hexrotor_control.control import VehicleState as OdometryState
-from hexrotor_control.ros_common import (STATUS_QOS, STREAM_QOS, config_defaults, declare_airframe,
-                                         declare_from_defaults, node_main)
+from hexrotor_control.ros_common import (RECORDED_STREAM_QOS, STATUS_QOS, STREAM_QOS, config_defaults,
+                                         declare_airframe, declare_from_defaults, node_main)
 from hexrotor_control.ros_convert import BODY_FRAME, InvalidMessage, odom_to_msg, set_stamp, stamp_ns, wrench_to_msg
 from hexrotor_sim.dynamics import Simulator
 from hexrotor_sim.sim_config import (
@@ -142,8 +142,8 @@ class SimulatorNode(Node):
         self._published_at = 0.0  # monotonic s of the last publication of the current sample
         self._outputs: tuple = ()
 
-        self._odom_pub = self.create_publisher(Odometry, "odom", STREAM_QOS)
-        self._rotor_state_pub = self.create_publisher(JointState, "rotor_state", STREAM_QOS)
+        self._odom_pub = self.create_publisher(Odometry, "odom", RECORDED_STREAM_QOS)
+        self._rotor_state_pub = self.create_publisher(JointState, "rotor_state", RECORDED_STREAM_QOS)
         self._wrench_pub = self.create_publisher(WrenchStamped, "applied_wrench", STREAM_QOS)
         self._status_pub = self.create_publisher(DiagnosticStatus, "simulator/status", STATUS_QOS)
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS) if self.run.publish_clock else None
