@@ -2,7 +2,9 @@
 
 Every test that touches DDS gets its own ROS_DOMAIN_ID (unique within the run, offset by the
 pytest process id so two runs on one host rarely meet) and localhost-only discovery, so no
-packet leaves the host and no test hears another. Waits are always bounded.
+packet leaves the host; system tests also fly under a namespace unique to the pytest process
+(``ros_namespace``), so even two runs that share a domain never hear each other. Waits are
+always bounded.
 """
 from __future__ import annotations
 
@@ -43,6 +45,16 @@ def ros_domain_id(monkeypatch: pytest.MonkeyPatch) -> int:
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     return domain
+
+
+_namespaces = itertools.count()
+
+
+@pytest.fixture
+def ros_namespace() -> str:
+    """A vehicle namespace no other test, nor another pytest run on this host, uses: domain
+    IDs can collide between concurrent runs, names then still keep them apart."""
+    return f"/t{os.getpid()}_{next(_namespaces)}"
 
 
 @pytest.fixture

@@ -27,16 +27,16 @@ def _alive(pid: int) -> bool:
     return bool(state) and not state.startswith("Z")
 
 
-def _start(processes, *args: str) -> subprocess.Popen:
-    up = processes.start("up", ["hexrotor", "up", "--ns", "/uptest", "--only", "position_controller",
+def _start(processes, namespace: str, *args: str) -> subprocess.Popen:
+    up = processes.start("up", ["hexrotor", "up", "--ns", namespace, "--only", "position_controller",
                                 "allocator", *args])
     wait_for(lambda: len(_children(up.pid)) == 2 and "allocating for airframe" in processes.log("up")
              and "position_controller running" in processes.log("up"), 30.0, what="both nodes to start")
     return up
 
 
-def test_ctrl_c_stops_every_node_and_exits_0(processes) -> None:
-    up = _start(processes)
+def test_ctrl_c_stops_every_node_and_exits_0(processes, ros_namespace) -> None:
+    up = _start(processes, ros_namespace)
     children = _children(up.pid)
     os.kill(up.pid, signal.SIGINT)
     assert up.wait(timeout=20) == 0
@@ -46,8 +46,8 @@ def test_ctrl_c_stops_every_node_and_exits_0(processes) -> None:
     assert "Traceback" not in log
 
 
-def test_a_dying_node_stops_the_others_with_its_status(processes) -> None:
-    up = _start(processes)
+def test_a_dying_node_stops_the_others_with_its_status(processes, ros_namespace) -> None:
+    up = _start(processes, ros_namespace)
     children = _children(up.pid)
     victim = children[-1]
     os.kill(victim, signal.SIGKILL)

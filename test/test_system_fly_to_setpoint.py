@@ -19,12 +19,12 @@ from hexrotor_control.ros_convert import odom_from_msg
 
 pytestmark = pytest.mark.system
 
-NS = "/systest"
 START = [0.0, 0.0, 0.0]
 TARGET = np.array([1.0, -0.5, 2.5])
 
 
-def test_node_set_flies_to_a_command_line_setpoint_and_holds(processes, rclpy_context) -> None:
+def test_node_set_flies_to_a_command_line_setpoint_and_holds(processes, rclpy_context, ros_namespace) -> None:
+    NS = ros_namespace  # noqa: N806 (the vehicle namespace, as in the other system tests)
     up = processes.start("up", ["hexrotor", "up", "--ns", NS])
     node = rclpy.create_node("observer", namespace=NS, context=rclpy_context)
     executor = rclpy.executors.SingleThreadedExecutor(context=rclpy_context)
