@@ -3,7 +3,6 @@ model (effectiveness.body_wrench) and independent solvers (scipy lsq_linear, lin
 from __future__ import annotations
 
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog, lsq_linear, root
 
-from hexrotor_control.airframe import Airframe, load_airframe
+from hexrotor_control.airframe import Airframe
 from hexrotor_control.allocation import (
     AllocationResult,
     Allocator,
@@ -22,12 +21,8 @@ from hexrotor_control.allocation import (
 )
 from hexrotor_control.effectiveness import body_wrench, effectiveness_matrix
 from hexrotor_control.geometry import REFERENCE_NORMAL
+from support import EDGE, FIXED, PHI45, VARIABLE
 
-AIRFRAMES = Path(__file__).resolve().parents[3] / "config" / "airframes"
-FIXED = load_airframe(AIRFRAMES / "paper_hexrotor.yaml")
-VARIABLE = load_airframe(AIRFRAMES / "paper_hexrotor_variable_pitch.yaml")
-PHI45 = load_airframe(AIRFRAMES / "face_centred_phi45.yaml")
-EDGE = load_airframe(AIRFRAMES / "edge_centred_orthogonal.yaml")
 ALLOCATORS = {a.name: Allocator(a) for a in (FIXED, VARIABLE, PHI45, EDGE)}
 N_XYZ = REFERENCE_NORMAL
 

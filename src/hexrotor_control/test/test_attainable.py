@@ -1,12 +1,10 @@
 """Attainable set: max force per direction (LP / bisection) and hover feasibility over SO(3)."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from hexrotor_control.airframe import load_airframe
 from hexrotor_control.allocation import allocate
 from hexrotor_control.attainable import (
     hover_feasible,
@@ -16,11 +14,8 @@ from hexrotor_control.attainable import (
     max_force_world,
 )
 from hexrotor_control.geometry import REFERENCE_NORMAL
+from support import FIXED, PHI45, VARIABLE
 
-AIRFRAMES = Path(__file__).resolve().parents[3] / "config" / "airframes"
-FIXED = load_airframe(AIRFRAMES / "paper_hexrotor.yaml")
-VARIABLE = load_airframe(AIRFRAMES / "paper_hexrotor_variable_pitch.yaml")
-PHI45 = load_airframe(AIRFRAMES / "face_centred_phi45.yaml")
 PAIR_MAX = 2 * FIXED.thrust_coefficient * 900.0**2  # one pair at full speed, N
 
 

@@ -18,17 +18,10 @@ from hexrotor_control.attitude_reference import (
     slew_limits_from_params,
 )
 from hexrotor_control.control import body_rates_from_quaternion
+from support import unit_quaternions
 
 SETTINGS = settings(deadline=None, derandomize=True, max_examples=40)
 H = 1e-4  # finite-difference step, s
-
-
-@st.composite
-def rotations(draw: st.DrawFn) -> np.ndarray:
-    raw = np.array([draw(st.floats(-1.0, 1.0, allow_nan=False)) for _ in range(4)])
-    if np.linalg.norm(raw) < 1e-2:
-        raw = np.array([0.0, 0.0, 0.0, 1.0])
-    return raw / np.linalg.norm(raw)
 
 
 vec = st.tuples(*[st.floats(-1.5, 1.5, allow_nan=False)] * 3).map(np.array)
@@ -134,7 +127,7 @@ def test_slew_from_rest_respects_limits_and_arrives() -> None:
 
 
 @SETTINGS
-@given(rotations(), rotations(), rotations(), st.floats(0.05, 3.0), st.floats(0.2, 1.0), st.floats(0.2, 1.0))
+@given(unit_quaternions(), unit_quaternions(), unit_quaternions(), st.floats(0.05, 3.0), st.floats(0.2, 1.0), st.floats(0.2, 1.0))
 def test_slew_rates_consistent_with_eq71(start: np.ndarray, first: np.ndarray, second: np.ndarray, t_switch: float, v_max: float, a_max: float) -> None:
     """Finite differences of q_d through eq. 71 reproduce w_d and w'_d, before and after a re-plan."""
     slew = AttitudeSlew(SlewLimits(max_rate=v_max, max_acceleration=a_max))

@@ -32,18 +32,11 @@ from hexrotor_control.control import (
     validate_gain,
 )
 from hexrotor_control.metrics import fit_second_order, second_order_from_peak, step_metrics
+from support import unit_quaternions
 
 SETTINGS = settings(deadline=None, derandomize=True, max_examples=40)
 MASS, G = 5.006, 9.81
 J = np.array([[0.2, 0.05, 0.05], [0.05, 0.2, 0.05], [0.05, 0.05, 0.2]])  # Sec. VIII
-
-
-@st.composite
-def quaternions(draw: st.DrawFn) -> np.ndarray:
-    raw = np.array([draw(st.floats(-1.0, 1.0, allow_nan=False)) for _ in range(4)])
-    if np.linalg.norm(raw) < 1e-2:
-        raw = np.array([0.0, 0.0, 0.0, 1.0])
-    return raw / np.linalg.norm(raw)
 
 
 small_vectors = st.tuples(*[st.floats(-2.0, 2.0, allow_nan=False)] * 3).map(np.array)
@@ -212,7 +205,7 @@ def test_attitude_converges_from_large_error() -> None:
 
 
 @SETTINGS
-@given(quaternions(), quaternions(), small_vectors)
+@given(unit_quaternions(), unit_quaternions(), small_vectors)
 def test_sign_of_desired_quaternion_does_not_matter(q: np.ndarray, q_d: np.ndarray, w: np.ndarray) -> None:
     if abs(float(q @ q_d)) < 1e-6:
         return  # a half-turn error: both directions are equally short
@@ -341,7 +334,7 @@ def test_paper_attitude_numbers_are_a_classical_reading_of_the_lagged_step() -> 
 
 # ---------------------------------------------------------------- eq. 71
 @SETTINGS
-@given(quaternions(), small_vectors, small_vectors)
+@given(unit_quaternions(), small_vectors, small_vectors)
 def test_eq71_round_trip(q: np.ndarray, w: np.ndarray, w_dot: np.ndarray) -> None:
     q_dot = quaternion_rate(q, w)
     q_ddot = quaternion_second_rate(q, w, w_dot)

@@ -10,19 +10,12 @@ from scipy.spatial.transform import Rotation
 from hexrotor_control import frames
 from hexrotor_control.airframe import load_airframe
 from hexrotor_control.config_paths import default_airframe_path
+from support import unit_quaternions
 
 SETTINGS = settings(deadline=None, derandomize=True, max_examples=60)
 finite = st.floats(-10.0, 10.0, allow_nan=False)
 vectors = st.tuples(finite, finite, finite).map(np.array)
 angles = st.floats(-np.pi, np.pi, allow_nan=False)
-
-
-@st.composite
-def quaternions(draw: st.DrawFn) -> np.ndarray:
-    raw = np.array([draw(st.floats(-1.0, 1.0, allow_nan=False)) for _ in range(4)])
-    if np.linalg.norm(raw) < 1e-3:
-        raw = np.array([0.0, 0.0, 0.0, 1.0])
-    return raw / np.linalg.norm(raw)
 
 
 def same_rotation(p: np.ndarray, q: np.ndarray, tol: float = 1e-9) -> bool:
@@ -61,7 +54,7 @@ def test_scalar_order() -> None:
 
 
 @SETTINGS
-@given(quaternions(), quaternions(), vectors)
+@given(unit_quaternions(), unit_quaternions(), vectors)
 def test_hamilton_product_matches_scipy_composition(p: np.ndarray, q: np.ndarray, v: np.ndarray) -> None:
     pq = frames.quat_multiply(p, q)
     expected = (Rotation.from_quat(p) * Rotation.from_quat(q)).as_quat()
@@ -70,7 +63,7 @@ def test_hamilton_product_matches_scipy_composition(p: np.ndarray, q: np.ndarray
 
 
 @SETTINGS
-@given(quaternions(), vectors)
+@given(unit_quaternions(), vectors)
 def test_eq60_conjugation_rotates_body_to_world(q: np.ndarray, n: np.ndarray) -> None:
     # eq. 60: q o (delta, n) o q* = (delta, R n), R body -> world
     pure = np.append(n, 0.7)
@@ -94,7 +87,7 @@ def test_unit_checks() -> None:
 
 # ---------------------------------------------------------------- attitudes
 @SETTINGS
-@given(quaternions(), vectors)
+@given(unit_quaternions(), vectors)
 def test_attitude_conversion_consistent_with_vectors(q_ned: np.ndarray, v_body: np.ndarray) -> None:
     q_enu = frames.attitude_ned_to_enu(q_ned)
     world_ned = Rotation.from_quat(q_ned).apply(v_body)
@@ -103,7 +96,7 @@ def test_attitude_conversion_consistent_with_vectors(q_ned: np.ndarray, v_body: 
 
 
 @SETTINGS
-@given(quaternions(), vectors)
+@given(unit_quaternions(), vectors)
 def test_attitude_conversion_with_body_frd(q_ned_frd: np.ndarray, v_flu: np.ndarray) -> None:
     q_enu_flu = frames.attitude_ned_to_enu(q_ned_frd, body_frd_to_flu=True)
     world_ned = Rotation.from_quat(q_ned_frd).apply(frames.flu_to_frd(v_flu))
@@ -112,7 +105,7 @@ def test_attitude_conversion_with_body_frd(q_ned_frd: np.ndarray, v_flu: np.ndar
 
 
 @SETTINGS
-@given(quaternions())
+@given(unit_quaternions())
 def test_paper_attitude_round_trip(q_enu: np.ndarray) -> None:
     paper = frames.ros_to_paper_attitude(q_enu)
     assert same_rotation(frames.paper_to_ros_attitude(paper), q_enu)
