@@ -22,10 +22,10 @@ from dataclasses import dataclass
 from typing import Any, Iterable, Mapping
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from hexrotor_control.allocation import SATURATION_TOL, WRENCH_TOL, AllocationResult, priority_errors
 from hexrotor_control.airframe import Airframe
+from hexrotor_control.frames import world_to_body
 
 METHODS = ("auto", "exact", "prioritized")
 UP_SOURCES = ("weight", "force")
@@ -249,11 +249,6 @@ class WrenchPairing:
             elif now - sample.arrival > timeout:
                 reasons.append(f"{name} stale {now - sample.arrival:.2f} s > {timeout:g} s")
         return "; ".join(reasons)
-
-
-def world_to_body(attitude: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    """R(q)^T v: a world (ENU) vector in body axes, q = x, y, z, w body -> world."""
-    return Rotation.from_quat(attitude).inv().apply(np.asarray(vector, dtype=float))
 
 
 def up_direction(source: str, attitude: np.ndarray) -> np.ndarray | None:

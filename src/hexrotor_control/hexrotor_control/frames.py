@@ -152,6 +152,16 @@ def ros_to_paper_attitude(q_xyzw_enu: ArrayLike) -> np.ndarray:
     return xyzw_to_scalar_first(attitude_enu_to_ned(q_xyzw_enu))
 
 
+def rotate_vector(q_xyzw: ArrayLike, vector: ArrayLike) -> np.ndarray:
+    """R(q) v: a body vector in world axes (q = x, y, z, w, body -> world)."""
+    return Rotation.from_quat(q_xyzw).apply(np.asarray(vector, dtype=float))
+
+
+def world_to_body(q_xyzw: ArrayLike, vector: ArrayLike) -> np.ndarray:
+    """R(q)^T v: a world vector in body axes (q = x, y, z, w, body -> world)."""
+    return Rotation.from_quat(q_xyzw).inv().apply(np.asarray(vector, dtype=float))
+
+
 # ---------------------------------------------------------------- reference plane
 def characteristic_force_axes(axes_or_airframe: Any, tol: float = 1e-6) -> np.ndarray:
     """(3, 3) rows n_x, n_y, n_z: the distinct rotor thrust directions (Sec. II.C, Fig. 4b).

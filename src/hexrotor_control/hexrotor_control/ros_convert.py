@@ -15,7 +15,7 @@ from geometry_msgs.msg import PoseStamped, Quaternion, Vector3, WrenchStamped
 from nav_msgs.msg import Odometry
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from hexrotor_control.frames import quat_multiply
+from hexrotor_control.frames import rotate_vector, world_to_body
 from hexrotor_control.control import VehicleState
 
 WORLD_FRAME = "odom"
@@ -65,12 +65,6 @@ def unit_quaternion(name: str, q: np.ndarray) -> np.ndarray:
     return q / norm
 
 
-def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """R(q) v for x, y, z, w quaternion q."""
-    p = quat_multiply(quat_multiply(q, np.array([v[0], v[1], v[2], 0.0])), q * np.array([-1, -1, -1, 1.0]))
-    return p[:3]
-
-
 def odom_from_msg(msg: Odometry) -> tuple[int, VehicleState]:
     """(stamp_ns, validated state); linear velocity rotated from base_link (REP-105) to world."""
     position = _finite("odom position", np.array([msg.pose.pose.position.x, msg.pose.pose.position.y,
@@ -78,7 +72,7 @@ def odom_from_msg(msg: Odometry) -> tuple[int, VehicleState]:
     attitude = unit_quaternion("odom orientation", quaternion(msg.pose.pose.orientation))
     velocity_body = _finite("odom linear velocity", vector(msg.twist.twist.linear))
     rate = _finite("odom angular velocity", vector(msg.twist.twist.angular))
-    state = VehicleState(position=position, velocity=rotate(attitude, velocity_body),
+    state = VehicleState(position=position, velocity=rotate_vector(attitude, velocity_body),
                          attitude=attitude, angular_velocity=rate)
     return stamp_ns(msg.header.stamp), state
 
@@ -92,8 +86,7 @@ def odom_to_msg(ns: int, state: VehicleState, msg: Odometry | None = None) -> Od
     p = msg.pose.pose.position
     p.x, p.y, p.z = (float(v) for v in state.position)
     fill_quaternion(msg.pose.pose.orientation, state.attitude)
-    conjugate = np.asarray(state.attitude) * np.array([-1, -1, -1, 1.0])
-    fill_vector(msg.twist.twist.linear, rotate(conjugate, np.asarray(state.velocity)))
+    fill_vector(msg.twist.twist.linear, world_to_body(state.attitude, state.velocity))
     fill_vector(msg.twist.twist.angular, state.angular_velocity)
     return msg
 
