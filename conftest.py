@@ -70,6 +70,52 @@ def rclpy_context(ros_domain_id: int) -> Iterator[object]:
         context.try_shutdown()
 
 
+class NodeRig:
+    """Nodes under test + a probe node in one EventsExecutor, spun from the test thread only (the
+    wheels' EventsExecutor deadlocks when woken from another thread). A subclass creates the
+    probe's publishers and subscriptions, adds the probe with ``executor.add_node``, and starts
+    nodes with :meth:`add_node`; :meth:`close` destroys them all."""
+
+    timeout = 5.0  # s, default bound of every wait (discovery is bimodal up to ~2.6 s)
+
+    def __init__(self, context: object, namespace: str, probe_name: str = "probe") -> None:
+        import rclpy
+        from rclpy.experimental import EventsExecutor
+
+        self.context = context
+        self.executor = EventsExecutor(context=context)
+        self.nodes: list[object] = []
+        self.probe = rclpy.create_node(probe_name, namespace=namespace, context=context)
+
+    def add_node(self, node):
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        for node in [*self.nodes, self.probe]:
+            node.destroy_node()
+
+    def spin_until(self, predicate: Callable[[], bool], timeout: float | None = None, what: str = "condition") -> None:
+        import rclpy.executors
+
+        def spun() -> bool:
+            if self.context.ok():
+                try:
+                    self.executor.spin_once(timeout_sec=0.005)
+                except rclpy.executors.ExternalShutdownException:  # a node under test ended the run
+                    pass
+            return predicate()
+
+        wait_for(spun, self.timeout if timeout is None else timeout, interval=0.0, what=what)
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and self.context.ok():
+            self.executor.spin_once(timeout_sec=0.005)
+
+
 class ManagedProcesses:
     """Processes started by a test; all are stopped (SIGTERM, then SIGKILL) at teardown."""
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from conftest import wait_for
+from conftest import NodeRig, wait_for
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -66,20 +66,21 @@ def core(attitude: np.ndarray, force=HOVER, torque=(0.0, 0.0, 0.0), **kwargs: An
     return CORE.allocate(wrench, up=r_t.apply([0.0, 0.0, 1.0]), **kwargs)
 
 
-class Rig:
+class Rig(NodeRig):
     """The allocator + a probe node in one executor spun from the test thread."""
+
+    timeout = TIMEOUT
 
     def __init__(self, context: Any, parameters: list[Parameter] | None = None, namespace: str | None = None,
                  cli_args: list[str] | None = None) -> None:
-        from rclpy.experimental import EventsExecutor
-
         kwargs: dict[str, Any] = {"context": context, "parameter_overrides": parameters or []}
         if namespace:
             kwargs["namespace"] = namespace
         if cli_args:
             kwargs["cli_args"] = cli_args
-        self.allocator = AllocatorNode(**kwargs)
-        self.probe = rclpy.create_node("allocator_probe", namespace=self.allocator.get_namespace(), context=context)
+        allocator = AllocatorNode(**kwargs)
+        super().__init__(context, allocator.get_namespace(), "allocator_probe")
+        self.allocator = self.add_node(allocator)
         self.odom = self.probe.create_publisher(Odometry, "odom", STREAM_QOS)
         self.force = self.probe.create_publisher(WrenchStamped, "force_cmd", STREAM_QOS)
         self.torque = self.probe.create_publisher(WrenchStamped, "torque_cmd", STREAM_QOS)
@@ -90,23 +91,9 @@ class Rig:
                 self.probe.create_subscription(AllocationStatus, "allocation/status", self.statuses.append,
                                                STATUS_QOS)]
         self.probe.create_subscription(Log, "/rosout", self.logs.append, ROSOUT_QOS)
-        self.executor = EventsExecutor(context=context)
-        self.executor.add_node(self.allocator)
         self.executor.add_node(self.probe)
         self.spin_until(lambda: all(p.get_subscription_count() >= 1 for p in (self.odom, self.force, self.torque))
                         and all(s.get_publisher_count() >= 1 for s in subs), what="allocator <-> probe discovery")
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.allocator.destroy_node()
-        self.probe.destroy_node()
-
-    def spin_until(self, predicate: Callable[[], bool], timeout: float = TIMEOUT, what: str = "condition") -> None:
-        def spun() -> bool:
-            self.executor.spin_once(timeout_sec=0.005)
-            return predicate()
-
-        wait_for(spun, timeout, interval=0.0, what=what)
 
     # -- inputs
     def send_odom(self, stamp: int, attitude: np.ndarray) -> None:

@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from conftest import wait_for
+from conftest import NodeRig, wait_for
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -71,17 +71,14 @@ def state(position=(0.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0), attitude=None, rat
                         angular_velocity=np.array(rate, float))
 
 
-class Rig:
+class Rig(NodeRig):
     """Controller nodes + a probe (publishers of the inputs, recorders of the outputs and /rosout)."""
 
-    def __init__(self, context: Any, namespace: str = "/hexrotor") -> None:
-        from rclpy.experimental import EventsExecutor
+    timeout = TIMEOUT
 
-        self.context = context
-        self.executor = EventsExecutor(context=context)
-        self.nodes: list[Any] = []
+    def __init__(self, context: Any, namespace: str = "/hexrotor") -> None:
+        super().__init__(context, namespace)
         self.listening: list[Any] = []
-        self.probe = rclpy.create_node("probe", namespace=namespace, context=context)
         self.odom = self.probe.create_publisher(Odometry, "odom", STREAM_QOS)
         self.pose = self.probe.create_publisher(PoseStamped, "setpoint/pose", SETPOINT_QOS)
         self.trajectory = self.probe.create_publisher(MultiDOFJointTrajectory, "setpoint/trajectory", SETPOINT_QOS)
@@ -94,32 +91,12 @@ class Rig:
 
     def add(self, node_class: type, listens: bool = True, **kwargs: Any) -> Any:
         """Start a controller node; ``listens``: it is in the probe's namespace (wait until it hears)."""
-        node = node_class(context=self.context, **kwargs)
-        self.nodes.append(node)
-        self.executor.add_node(node)
+        node = self.add_node(node_class(context=self.context, **kwargs))
         if listens:
             self.listening.append(node)
             wait_for(lambda: self.odom.get_subscription_count() >= len(self.listening), TIMEOUT,
                      what="odom subscribers")
         return node
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        for node in [*self.nodes, self.probe]:
-            node.destroy_node()
-
-    # -- waiting (the executor is spun from this thread while waiting)
-    def spin_until(self, predicate: Callable[[], bool], timeout: float = TIMEOUT, what: str = "condition") -> None:
-        def spun() -> bool:
-            self.executor.spin_once(timeout_sec=0.005)
-            return predicate()
-
-        wait_for(spun, timeout, interval=0.0, what=what)
-
-    def spin_for(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.005)
 
     def answer(self, topic: str, stamp: int) -> WrenchStamped | None:
         for msg in self.outputs[topic]:

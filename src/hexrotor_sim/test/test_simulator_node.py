@@ -17,7 +17,7 @@ from typing import Any, Callable
 import numpy as np
 import pytest
 
-from conftest import wait_for
+from conftest import NodeRig, wait_for
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -98,16 +98,13 @@ def core_run(commands: list[np.ndarray], config: SimulationConfig | None = None,
     return positions
 
 
-class Rig:
+class Rig(NodeRig):
     """A probe node in ``namespace``: rotor_cmd publisher, recorders of every simulator output."""
 
-    def __init__(self, context: Any, namespace: str = "/hexrotor") -> None:
-        from rclpy.experimental import EventsExecutor
+    timeout = TIMEOUT
 
-        self.context = context
-        self.executor = EventsExecutor(context=context)
-        self.nodes: list[Any] = []
-        self.probe = rclpy.create_node("probe", namespace=namespace, context=context)
+    def __init__(self, context: Any, namespace: str = "/hexrotor") -> None:
+        super().__init__(context, namespace)
         self.rotor_cmd = self.probe.create_publisher(RotorCommand, "rotor_cmd", STREAM_QOS)
         self.odom: list[Odometry] = []
         self.rotor_state: list[JointState] = []
@@ -133,34 +130,11 @@ class Rig:
               **params: Any) -> SimulatorNode:
         """A simulator with ``params`` overridden; returns once it and the probe are matched both ways."""
         overrides = [Parameter(name, value=value) for name, value in {**(airframe_params or {}), **params}.items()]
-        node = SimulatorNode(context=self.context, parameter_overrides=overrides, cli_args=cli_args)
-        self.nodes.append(node)
-        self.executor.add_node(node)
+        node = self.add_node(SimulatorNode(context=self.context, parameter_overrides=overrides, cli_args=cli_args))
         odom_pub = next(p for p in node.publishers if p.topic_name.endswith("/odom"))
         self.spin_until(lambda: self.rotor_cmd.get_subscription_count() >= 1
                         and odom_pub.get_subscription_count() >= 1, what="simulator and probe to match")
         return node
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        for node in [*self.nodes, self.probe]:
-            node.destroy_node()
-
-    def spin_until(self, predicate: Callable[[], bool], timeout: float = TIMEOUT, what: str = "condition") -> None:
-        def spun() -> bool:
-            if self.context.ok():
-                try:
-                    self.executor.spin_once(timeout_sec=0.005)
-                except rclpy.executors.ExternalShutdownException:  # the simulator ended the run
-                    pass
-            return predicate()
-
-        wait_for(spun, timeout, interval=0.0, what=what)
-
-    def spin_for(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end and self.context.ok():
-            self.executor.spin_once(timeout_sec=0.005)
 
     def odom_at(self, stamp: int) -> list[Odometry]:
         return [m for m in self.odom if stamp_ns(m.header.stamp) == stamp]
