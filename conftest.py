@@ -145,7 +145,7 @@ class ManagedProcesses:
         raise KeyError(name)
 
     def stop_all(self, grace: float = 5.0) -> None:
-        from hexrotor_control.cli_up import stop_process_groups
+        from hexrotor_bringup.processes import stop_process_groups
 
         stop_process_groups([proc for _, proc, _ in self.procs], grace)
 

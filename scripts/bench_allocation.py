@@ -26,10 +26,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src" / "hexrotor_control"))
 
-from hexrotor_control.airframe import load_airframe  # noqa: E402
-from hexrotor_control.allocation import Allocator  # noqa: E402
-from hexrotor_control.config_paths import airframe_path  # noqa: E402
-from hexrotor_control.effectiveness import body_wrench, effectiveness_matrix  # noqa: E402
+from hexrotor_control.allocation.allocator import Allocator
+from hexrotor_control.model.airframe import load_airframe
+from hexrotor_control.model.effectiveness import body_wrench, effectiveness_matrix
+from hexrotor_control.model.params import airframe_path
 
 OUTPUT = ROOT / "docs" / "benchmarks" / "allocation.md"
 
@@ -107,8 +107,9 @@ def main(argv: list[str] | None = None) -> int:
     text = table(rows)
     print(text)
     if not args.no_write:
-        import quadprog  # noqa: F401  (version for the record)
         from importlib.metadata import version
+
+        import quadprog  # noqa: F401  (version for the record)
 
         command = "python scripts/bench_allocation.py" + (f" --count {args.count}" if args.count != 10_000 else "")
         args.output.parent.mkdir(parents=True, exist_ok=True)

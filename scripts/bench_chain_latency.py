@@ -22,11 +22,11 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
+from hexrotor_bringup.processes import stop_process_groups
+from hexrotor_control.nodes.common import STREAM_QOS
+from hexrotor_control.nodes.convert import stamp_ns
 from nav_msgs.msg import Odometry
 
-from hexrotor_control.cli_up import stop_process_groups
-from hexrotor_control.ros_common import STREAM_QOS
-from hexrotor_control.ros_convert import stamp_ns
 from hexrotor_msgs.msg import RotorCommand
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -24,9 +24,8 @@ for package in ("hexrotor_control", "hexrotor_sim"):  # run from a checkout with
     sys.path.insert(0, str(ROOT / "src" / package))
 
 import numpy as np  # noqa: E402
-
-from hexrotor_control.airframe import load_airframe  # noqa: E402
-from hexrotor_control.config_paths import default_airframe_path  # noqa: E402
+from hexrotor_control.model.airframe import load_airframe
+from hexrotor_control.model.params import default_airframe_path
 from hexrotor_sim.dynamics import GroundConfig, GustConfig, SimulationConfig, Simulator  # noqa: E402
 
 HOVER = 532.475  # rad/s

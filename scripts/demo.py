@@ -14,11 +14,15 @@ import sys
 import time
 
 import numpy as np
-
-from hexrotor_control.linear_theory import attitude_loop, translational_loop
-from hexrotor_sim.ros_flight import Flight, fly
-from hexrotor_sim.scenarios import START, TRANSLATION_STEP, attitude_error_angle, attitude_progress, step_axis
-
+from hexrotor_bringup.analysis.linear_theory import attitude_loop, translational_loop
+from hexrotor_bringup.analysis.scenarios import (
+    START,
+    TRANSLATION_STEP,
+    attitude_error_angle,
+    attitude_progress,
+    step_axis,
+)
+from hexrotor_bringup.flight import Flight, fly
 
 FLIGHTS = (
     Flight("VIII.B translation step", "paper_hexrotor", TRANSLATION_STEP, False,

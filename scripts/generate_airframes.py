@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Write the generated airframe files of config/airframes/ (see hexrotor_control.airframe_catalog).
+"""Write the generated airframe files of config/airframes/ (see hexrotor_bringup.analysis.airframe_catalog).
 
     python scripts/generate_airframes.py            # (re)write them
     python scripts/generate_airframes.py --check    # exit 1 if a shipped file differs
@@ -13,7 +13,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src" / "hexrotor_control"))
 
-from hexrotor_control.airframe_catalog import rendered_files  # noqa: E402
+from hexrotor_bringup.analysis.airframe_catalog import rendered_files
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -4,16 +4,16 @@ from __future__ import annotations
 import subprocess
 
 import pytest
-
-from hexrotor_control.cli import CliError, find_executable, main, package_executables
+from hexrotor_bringup.cli.ament import CliError, find_executable, package_executables
+from hexrotor_bringup.cli.main import main
 
 
 def test_finds_installed_executable_under_package_prefix() -> None:
     from ament_index_python.packages import get_package_prefix
 
-    path = find_executable("hexrotor_control", "hexrotor")
-    assert path == f"{get_package_prefix('hexrotor_control')}/lib/hexrotor_control/hexrotor"
-    assert "hexrotor" in package_executables("hexrotor_control")[1]
+    path = find_executable("hexrotor_bringup", "hexrotor")
+    assert path == f"{get_package_prefix('hexrotor_bringup')}/lib/hexrotor_bringup/hexrotor"
+    assert "hexrotor" in package_executables("hexrotor_bringup")[1]
 
 
 def test_unknown_package_and_executable_are_clear_errors(capsys: pytest.CaptureFixture[str]) -> None:
@@ -26,7 +26,7 @@ def test_unknown_package_and_executable_are_clear_errors(capsys: pytest.CaptureF
 
 def test_run_execs_the_executable_with_its_arguments() -> None:
     # The installed `hexrotor` executable itself, run through `hexrotor run`, gets `--help`.
-    out = subprocess.run(["hexrotor", "run", "hexrotor_control", "hexrotor", "--help"],
+    out = subprocess.run(["hexrotor", "run", "hexrotor_bringup", "hexrotor", "--help"],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert "usage: hexrotor" in out.stdout

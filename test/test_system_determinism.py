@@ -13,9 +13,8 @@ import os
 
 import numpy as np
 import pytest
-
-from hexrotor_sim.ros_flight import Flight, fly
-from hexrotor_sim.scenarios import START, TRANSLATION_STEP, step_axis
+from hexrotor_bringup.analysis.scenarios import START, TRANSLATION_STEP, step_axis
+from hexrotor_bringup.flight import Flight, fly
 
 pytestmark = pytest.mark.system
 

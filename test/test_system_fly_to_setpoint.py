@@ -11,11 +11,11 @@ import time
 import numpy as np
 import pytest
 import rclpy
+from hexrotor_control.nodes.common import STREAM_QOS
+from hexrotor_control.nodes.convert import odom_from_msg
 from nav_msgs.msg import Odometry
 
 from conftest import wait_for
-from hexrotor_control.ros_common import STREAM_QOS
-from hexrotor_control.ros_convert import odom_from_msg
 
 pytestmark = pytest.mark.system
 

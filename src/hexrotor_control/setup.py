@@ -1,4 +1,4 @@
-"""hexrotor_control: math core + controller/allocator/bridge nodes + the `hexrotor` tool."""
+"""hexrotor_control: the runtime on the vehicle - model, control, allocation and the controller/allocator nodes."""
 from pathlib import Path
 
 from setuptools import find_packages, setup
@@ -29,14 +29,13 @@ setup(
     zip_safe=True,
     maintainer="hexrotor maintainers",
     maintainer_email="maintainers@hexrotor.dev",
-    description="hexrotor math core, controller and allocator nodes, and the hexrotor tool",
+    description="hexrotor model, control laws, allocation, and the controller and allocator nodes",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "hexrotor = hexrotor_control.cli:main",
-            "position_controller = hexrotor_control.position_controller_node:main",
-            "attitude_controller = hexrotor_control.attitude_controller_node:main",
-            "allocator = hexrotor_control.allocator_node:main",
+            "position_controller = hexrotor_control.nodes.position_controller:main",
+            "attitude_controller = hexrotor_control.nodes.attitude_controller:main",
+            "allocator = hexrotor_control.nodes.allocator:main",
         ],
     },
 )

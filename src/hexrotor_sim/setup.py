@@ -1,6 +1,4 @@
-"""hexrotor_sim: dynamics core + simulator node + launch files."""
-from glob import glob
-
+"""hexrotor_sim: dynamics core + simulator node + the in-process closed loop."""
 from setuptools import find_packages, setup
 
 PACKAGE = "hexrotor_sim"
@@ -12,7 +10,6 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/launch", sorted(glob("launch/*.py"))),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

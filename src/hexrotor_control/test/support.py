@@ -8,9 +8,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from hexrotor_control.model.airframe import load_airframe
 from hypothesis import strategies as st
-
-from hexrotor_control.airframe import load_airframe
 
 AIRFRAMES = Path(__file__).resolve().parents[3] / "config" / "airframes"
 FIXED = load_airframe(AIRFRAMES / "paper_hexrotor.yaml")

@@ -6,21 +6,24 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hexrotor_control.allocation.allocator import (
+    AllocationResult,
+    Allocator,
+    allocate,
+)
+from hexrotor_control.allocation.methods import (
+    paired_pitch_solution,
+)
+from hexrotor_control.allocation.model import EffectivenessModel
+from hexrotor_control.allocation.solver import (
+    lexicographic_least_squares,
+)
+from hexrotor_control.model.airframe import Airframe
+from hexrotor_control.model.effectiveness import body_wrench, effectiveness_matrix
+from hexrotor_control.model.geometry import REFERENCE_NORMAL
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog, lsq_linear, root
-
-from hexrotor_control.airframe import Airframe
-from hexrotor_control.allocation import (
-    AllocationResult,
-    Allocator,
-    EffectivenessModel,
-    allocate,
-    lexicographic_least_squares,
-    paired_pitch_solution,
-)
-from hexrotor_control.effectiveness import body_wrench, effectiveness_matrix
-from hexrotor_control.geometry import REFERENCE_NORMAL
 from support import EDGE, FIXED, PHI45, VARIABLE
 
 ALLOCATORS = {a.name: Allocator(a) for a in (FIXED, VARIABLE, PHI45, EDGE)}

@@ -5,22 +5,26 @@ import math
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
-
-from hexrotor_control.allocation import Allocator
-from hexrotor_control.allocator_core import (
-    AllocatorSettings,
+from hexrotor_control.allocation.allocator import Allocator
+from hexrotor_control.allocation.demand import up_direction
+from hexrotor_control.allocation.pairing import (
     WrenchPairing,
-    infeasibility_reason,
-    parse_failed_rotors,
-    settings_from_params,
-    up_direction,
     world_to_body,
 )
-from hexrotor_control.airframe import load_airframe
-from hexrotor_control.config_paths import config_dir, default_airframe_path
-from hexrotor_control.frames import level_attitude, reference_plane_normal
-from hexrotor_control.params_file import read_params_file
+from hexrotor_control.allocation.settings import (
+    AllocatorSettings,
+    parse_failed_rotors,
+    settings_from_params,
+)
+from hexrotor_control.allocation.status import infeasibility_reason
+from hexrotor_control.model.airframe import load_airframe
+from hexrotor_control.model.geometry import level_attitude, reference_plane_normal
+from hexrotor_control.model.params import (
+    config_dir,
+    default_airframe_path,
+    read_params_file,
+)
+from scipy.spatial.transform import Rotation
 
 AIRFRAME = load_airframe(default_airframe_path())
 LEVEL = level_attitude(0.0, reference_plane_normal(AIRFRAME))

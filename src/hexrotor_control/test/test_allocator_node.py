@@ -23,22 +23,25 @@ from conftest import NodeRig, wait_for
 rclpy = pytest.importorskip("rclpy")
 
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
-from hexrotor_msgs.msg import AllocationStatus, RotorCommand  # noqa: E402
+from hexrotor_control.allocation.allocator import Allocator
+from hexrotor_control.model.airframe import load_airframe
+from hexrotor_control.model.geometry import level_attitude, reference_plane_normal
+from hexrotor_control.model.params import (
+    config_dir,
+    default_airframe_path,
+    read_params_file,
+)
+from hexrotor_control.model.state import VehicleState
+from hexrotor_control.nodes.allocator import AllocatorNode
+from hexrotor_control.nodes.common import STATUS_QOS, STREAM_QOS
+from hexrotor_control.nodes.convert import odom_to_msg, stamp_ns, wrench_to_msg
 from nav_msgs.msg import Odometry  # noqa: E402
 from rcl_interfaces.msg import Log  # noqa: E402
 from rclpy.clock import Clock, ClockType  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy  # noqa: E402
 
-from hexrotor_control.allocation import Allocator  # noqa: E402
-from hexrotor_control.airframe import load_airframe  # noqa: E402
-from hexrotor_control.allocator_node import AllocatorNode  # noqa: E402
-from hexrotor_control.config_paths import config_dir, default_airframe_path  # noqa: E402
-from hexrotor_control.control import VehicleState  # noqa: E402
-from hexrotor_control.frames import level_attitude, reference_plane_normal  # noqa: E402
-from hexrotor_control.params_file import read_params_file  # noqa: E402
-from hexrotor_control.ros_common import STATUS_QOS, STREAM_QOS  # noqa: E402
-from hexrotor_control.ros_convert import odom_to_msg, stamp_ns, wrench_to_msg  # noqa: E402
+from hexrotor_msgs.msg import AllocationStatus, RotorCommand  # noqa: E402
 
 pytestmark = pytest.mark.ros
 

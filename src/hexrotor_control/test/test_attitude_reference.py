@@ -5,19 +5,18 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-from scipy.spatial.transform import Rotation
-
-from hexrotor_control import frames
-from hexrotor_control.attitude_reference import (
+from hexrotor_control.control.laws import body_rates_from_quaternion
+from hexrotor_control.control.slew import (
     AttitudeSlew,
     SlewLimits,
     TrapezoidProfile,
     body_rates_from_rotation_vector,
     slew_limits_from_params,
 )
-from hexrotor_control.control import body_rates_from_quaternion
+from hexrotor_control.model import geometry
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
 from support import unit_quaternions
 
 SETTINGS = settings(deadline=None, derandomize=True, max_examples=40)
@@ -102,12 +101,12 @@ def test_rotation_vector_rates_small_angles(scale: float) -> None:
 # ---------------------------------------------------------------- slew
 def paper_maneuver_target() -> np.ndarray:
     """Sec. VIII.C: [pi/8, 0, pi/4] about body x, y, z from level."""
-    return (Rotation.from_quat(frames.level_attitude(0.0)) * Rotation.from_euler("XYZ", [math.pi / 8, 0.0, math.pi / 4])).as_quat()
+    return (Rotation.from_quat(geometry.level_attitude(0.0)) * Rotation.from_euler("XYZ", [math.pi / 8, 0.0, math.pi / 4])).as_quat()
 
 
 def test_slew_from_rest_respects_limits_and_arrives() -> None:
     slew = AttitudeSlew(SlewLimits(max_rate=0.5, max_acceleration=0.5))
-    start, target = frames.level_attitude(0.0), paper_maneuver_target()
+    start, target = geometry.level_attitude(0.0), paper_maneuver_target()
     slew.reset(1.0, start)
     slew.set_target(1.0, target)
     angle = (Rotation.from_quat(start).inv() * Rotation.from_quat(target)).magnitude()
@@ -195,7 +194,7 @@ def test_replan_sideways_brakes_and_arrives() -> None:
 
 def test_reset_with_rate_brakes_to_hold() -> None:
     slew = AttitudeSlew(SlewLimits(max_rate=0.5, max_acceleration=0.5))
-    q = frames.level_attitude(0.2)
+    q = geometry.level_attitude(0.2)
     slew.reset(0.0, q, np.array([0.0, 0.0, 0.4]))
     np.testing.assert_allclose(slew.sample(0.0).angular_velocity, [0.0, 0.0, 0.4])
     final = slew.sample(slew.end_time)
@@ -205,7 +204,7 @@ def test_reset_with_rate_brakes_to_hold() -> None:
 
 def test_slew_disabled_passes_target_through() -> None:
     slew = AttitudeSlew(SlewLimits(enabled=False))
-    slew.reset(0.0, frames.level_attitude(0.0))
+    slew.reset(0.0, geometry.level_attitude(0.0))
     target = paper_maneuver_target()
     slew.set_target(0.0, target)
     ref = slew.sample(0.1)
@@ -220,7 +219,7 @@ def test_first_target_without_reset_holds_it() -> None:
     slew = AttitudeSlew()
     with pytest.raises(RuntimeError):
         slew.sample(0.0)
-    target = frames.level_attitude(1.0)
+    target = geometry.level_attitude(1.0)
     slew.set_target(3.0, target)
     np.testing.assert_allclose(slew.sample(3.0).attitude, target)
     with pytest.raises(ValueError):

@@ -5,33 +5,42 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-from scipy.integrate import solve_ivp
-from scipy.spatial.transform import Rotation
-
-from hexrotor_control import frames
-from hexrotor_control.attitude_reference import AttitudeSlew, SlewLimits, slew_limits_from_params
-from hexrotor_control.control import (
+from hexrotor_bringup.analysis.metrics import (
+    fit_second_order,
+    second_order_from_peak,
+    step_metrics,
+)
+from hexrotor_control.control.laws import (
     AttitudeController,
     AttitudeGains,
     AttitudeReference,
     PositionController,
     PositionGains,
     PositionReference,
-    VehicleState,
-    attitude_gains_from_params,
     attitude_lyapunov,
     body_rates_from_quaternion,
-    load_control_params,
     mismatch_quaternion,
-    position_gains_from_params,
     quaternion_rate,
     quaternion_second_rate,
     reference_from_quaternion_trajectory,
+)
+from hexrotor_control.control.parameters import (
+    attitude_gains_from_params,
+    load_control_params,
+    position_gains_from_params,
     validate_gain,
 )
-from hexrotor_control.metrics import fit_second_order, second_order_from_peak, step_metrics
+from hexrotor_control.control.slew import (
+    AttitudeSlew,
+    SlewLimits,
+    slew_limits_from_params,
+)
+from hexrotor_control.model import frames, geometry
+from hexrotor_control.model.state import VehicleState
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
+from scipy.spatial.transform import Rotation
 from support import unit_quaternions
 
 SETTINGS = settings(deadline=None, derandomize=True, max_examples=40)
@@ -195,7 +204,7 @@ def test_eq55_rate_loop_is_first_order_eq56() -> None:
 
 def test_attitude_converges_from_large_error() -> None:
     ctrl = AttitudeController(J)
-    q_d = frames.level_attitude(0.5)
+    q_d = geometry.level_attitude(0.5)
     q0 = (Rotation.from_rotvec([2.0, -1.5, 1.0]) * Rotation.from_quat(q_d)).as_quat()  # ~151 deg
     assert attitude_error(q0, q_d) > math.radians(140)
     sol = simulate_rigid_body(ctrl, lambda _t: AttitudeReference(attitude=q_d), q0, np.array([0.5, -0.5, 0.3]), 30.0)
@@ -252,7 +261,7 @@ def lyapunov_along(sol, ctrl: AttitudeController, reference_fn) -> np.ndarray:
 
 def test_lyapunov_eq64_non_increasing_with_constant_reference() -> None:
     ctrl = AttitudeController(J)
-    q_d = frames.level_attitude(0.0)
+    q_d = geometry.level_attitude(0.0)
     ref = lambda _t: AttitudeReference(attitude=q_d)  # noqa: E731  (w_d = 0)
     q0 = (Rotation.from_rotvec([1.2, 0.4, -0.9]) * Rotation.from_quat(q_d)).as_quat()
     t = np.linspace(0.0, 15.0, 1501)
@@ -268,7 +277,7 @@ def test_lyapunov_eq64_with_moving_reference() -> None:
     """The eq. 58 feed-forward keeps V' = -|w - w_d|^2 <= 0 also for a time-varying q_d."""
     ctrl = AttitudeController(J)
     slew = AttitudeSlew(SlewLimits(max_rate=0.8, max_acceleration=0.6))
-    q_start = frames.level_attitude(0.0)
+    q_start = geometry.level_attitude(0.0)
     slew.reset(0.0, q_start)
     slew.set_target(0.0, (Rotation.from_quat(q_start) * Rotation.from_euler("XYZ", [math.pi / 8, 0, math.pi / 4])).as_quat())
     q0 = (Rotation.from_rotvec([0.3, -0.2, 0.1]) * Rotation.from_quat(q_start)).as_quat()
@@ -281,7 +290,7 @@ def test_lyapunov_eq64_with_moving_reference() -> None:
 
 def test_attitude_feedforward_tracks_slew() -> None:
     """Started on a slew, the loop follows it with w_d, w'_d feed-forward; without, it lags."""
-    q_start = frames.level_attitude(0.0)
+    q_start = geometry.level_attitude(0.0)
     target = (Rotation.from_quat(q_start) * Rotation.from_euler("XYZ", [math.pi / 8, 0, math.pi / 4])).as_quat()
     slew = AttitudeSlew()
     slew.reset(0.0, q_start)
@@ -303,7 +312,7 @@ def test_attitude_feedforward_tracks_slew() -> None:
 
 def test_step_without_slew_overshoots_about_48_percent_with_lag() -> None:
     """Sec. VIII.C step fed straight to eq. 58 with the motor lag: ~48 % overshoot (cf. DESIGN.md ~47 %)."""
-    q_start = frames.level_attitude(0.0)
+    q_start = geometry.level_attitude(0.0)
     step = Rotation.from_euler("XYZ", [math.pi / 8, 0, math.pi / 4])
     target = (Rotation.from_quat(q_start) * step).as_quat()
     t = np.linspace(0.0, 20.0, 2001)
@@ -318,7 +327,7 @@ def test_step_without_slew_overshoots_about_48_percent_with_lag() -> None:
 def test_paper_attitude_numbers_are_a_classical_reading_of_the_lagged_step() -> None:
     """Sec. VIII.C reports zeta 0.25, omega_n 1.85. Overshoot + peak time of the yaw (pi/4) channel of the
     full nonlinear step with the 0.1 s lag read 0.235 / 1.90; the dominant pair is 0.217 / 2.08."""
-    q_start = frames.level_attitude(0.0)
+    q_start = geometry.level_attitude(0.0)
     euler = [math.pi / 8, 0.0, math.pi / 4]
     target = (Rotation.from_quat(q_start) * Rotation.from_euler("XYZ", euler)).as_quat()
     t = np.linspace(0.0, 20.0, 4001)

@@ -20,25 +20,44 @@ rclpy = pytest.importorskip("rclpy")
 
 from builtin_interfaces.msg import Duration  # noqa: E402
 from geometry_msgs.msg import PoseStamped, Transform, Twist, WrenchStamped  # noqa: E402
+from hexrotor_control.control.laws import (
+    AttitudeController,
+    AttitudeGains,
+    AttitudeReference,
+    PositionController,
+    PositionGains,
+    PositionReference,
+)
+from hexrotor_control.control.parameters import (
+    attitude_gains_from_params,
+    load_control_params,
+    position_gains_from_params,
+)
+from hexrotor_control.control.setpoints import AttitudeShaper, SetpointTracker
+from hexrotor_control.control.slew import AttitudeSlew, SlewLimits
+from hexrotor_control.control.watchdog import ArrivalWatchdog
+from hexrotor_control.model.airframe import load_airframe
+from hexrotor_control.model.geometry import (
+    level_attitude,
+    level_yaw,
+    reference_plane_normal,
+)
+from hexrotor_control.model.params import default_airframe_path
+from hexrotor_control.model.state import VehicleState
+from hexrotor_control.nodes.attitude_controller import AttitudeControllerNode
+from hexrotor_control.nodes.common import SETPOINT_QOS, STREAM_QOS
+from hexrotor_control.nodes.convert import (
+    TrajectoryPoint,
+    odom_to_msg,
+    set_stamp,
+    stamp_ns,
+)
+from hexrotor_control.nodes.position_controller import PositionControllerNode
 from nav_msgs.msg import Odometry  # noqa: E402
 from rcl_interfaces.msg import Log  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy  # noqa: E402
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint  # noqa: E402
-
-from hexrotor_control.airframe import load_airframe  # noqa: E402
-from hexrotor_control.attitude_controller_node import AttitudeControllerNode  # noqa: E402
-from hexrotor_control.attitude_reference import AttitudeSlew, SlewLimits  # noqa: E402
-from hexrotor_control.config_paths import default_airframe_path  # noqa: E402
-from hexrotor_control.control import (AttitudeController, AttitudeGains, AttitudeReference,  # noqa: E402
-                                      PositionController, PositionGains, PositionReference, VehicleState,
-                                      attitude_gains_from_params, load_control_params,
-                                      position_gains_from_params)
-from hexrotor_control.frames import level_attitude, level_yaw, reference_plane_normal  # noqa: E402
-from hexrotor_control.position_controller_node import PositionControllerNode  # noqa: E402
-from hexrotor_control.ros_common import SETPOINT_QOS, STREAM_QOS  # noqa: E402
-from hexrotor_control.ros_convert import TrajectoryPoint, odom_to_msg, set_stamp, stamp_ns  # noqa: E402
-from hexrotor_control.ros_setpoints import ArrivalWatchdog, AttitudeShaper, SetpointTracker  # noqa: E402
 
 pytestmark = pytest.mark.ros
 

@@ -10,9 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from hexrotor_control.airframe import Airframe, load_airframe
-from hexrotor_control.effectiveness import (
+from hexrotor_control.model.airframe import Airframe, load_airframe
+from hexrotor_control.model.effectiveness import (
     body_wrench,
     constant_wrench,
     effectiveness_matrix,
@@ -20,7 +19,7 @@ from hexrotor_control.effectiveness import (
     rotor_angular_momentum,
     rotor_thrusts,
 )
-from hexrotor_control.geometry import (
+from hexrotor_control.model.geometry import (
     ORTHOGONAL_DISK_PLANE_ANGLE,
     REFERENCE_NORMAL,
     alpha_closed_form,
@@ -30,7 +29,7 @@ from hexrotor_control.geometry import (
     face_centred_type1,
     force_axes_angle,
     principal_torque_axes,
-    reference_normal,
+    reference_plane_normal,
     torque_axes_angle,
 )
 
@@ -163,7 +162,7 @@ def test_alpha_and_beta_of_generated_layouts_follow_eq14_and_eq15(phi_deg: float
     phi = np.radians(phi_deg)
     layout = face_centred_type1(phi)
     assert disk_plane_angle(layout.axes) == pytest.approx(phi, abs=1e-12)  # eq. 13
-    np.testing.assert_allclose(reference_normal(layout.axes), REFERENCE_NORMAL, atol=1e-12)
+    np.testing.assert_allclose(reference_plane_normal(layout.axes), REFERENCE_NORMAL, atol=1e-12)
     assert force_axes_angle(layout.axes) == pytest.approx(alpha_closed_form(phi), abs=1e-12)  # eq. 14
     assert torque_axes_angle(layout.positions, layout.axes, layout.spins) == pytest.approx(beta_closed_form(phi), abs=1e-12)
 
@@ -193,7 +192,7 @@ def test_sum_of_rotor_thrusts_over_net_force_is_one_over_cos_phi(phi_deg: float,
     phi = np.radians(phi_deg)
     layout = face_centred_type1(phi)
     airframe = replace(fixed_pitch, positions=layout.positions, axes=layout.axes, spins=layout.spins)
-    wrench = np.r_[airframe.weight * reference_normal(layout.axes), np.zeros(3)]
+    wrench = np.r_[airframe.weight * reference_plane_normal(layout.axes), np.zeros(3)]
     u = np.linalg.solve(effectiveness_matrix(airframe), wrench)  # eq. 43
     thrusts = airframe.thrust_coefficient * u
     ratio = np.sum(np.abs(thrusts)) / airframe.weight

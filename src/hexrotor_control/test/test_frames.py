@@ -3,13 +3,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hexrotor_control.model import frames, geometry
+from hexrotor_control.model.airframe import load_airframe
+from hexrotor_control.model.params import default_airframe_path
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
-
-from hexrotor_control import frames
-from hexrotor_control.airframe import load_airframe
-from hexrotor_control.config_paths import default_airframe_path
 from support import unit_quaternions
 
 SETTINGS = settings(deadline=None, derandomize=True, max_examples=60)
@@ -120,16 +119,16 @@ def test_paper_identity_is_flipped_in_enu() -> None:
 # ---------------------------------------------------------------- reference plane
 def test_reference_plane_normal_paper_airframe() -> None:
     airframe = load_airframe(default_airframe_path())
-    np.testing.assert_allclose(frames.reference_plane_normal(airframe), np.ones(3) / np.sqrt(3.0))
-    np.testing.assert_allclose(frames.reference_plane_normal(airframe.axes), np.ones(3) / np.sqrt(3.0))
+    np.testing.assert_allclose(geometry.reference_plane_normal(airframe), np.ones(3) / np.sqrt(3.0))
+    np.testing.assert_allclose(geometry.reference_plane_normal(airframe.axes), np.ones(3) / np.sqrt(3.0))
     # eq. 13 / Fig. 5: disk plane angle 54.7 deg for the orthogonal case
-    assert np.isclose(np.degrees(frames.disk_plane_angle(airframe)), 54.7356, atol=1e-3)
+    assert np.isclose(np.degrees(geometry.disk_plane_angle(airframe)), 54.7356, atol=1e-3)
 
 
 @pytest.mark.parametrize("order", [(0, 1, 2), (1, 0, 2), (2, 1, 0)])
 def test_reference_plane_normal_order_independent(order: tuple[int, int, int]) -> None:
     axes = np.eye(3)[list(order)]
-    np.testing.assert_allclose(frames.reference_plane_normal(axes), np.ones(3) / np.sqrt(3.0))
+    np.testing.assert_allclose(geometry.reference_plane_normal(axes), np.ones(3) / np.sqrt(3.0))
 
 
 @pytest.mark.parametrize("phi_deg", [30.0, 45.0, 54.7356103, 70.0])
@@ -141,32 +140,32 @@ def test_nonorthogonal_axes_eq13_eq14(phi_deg: float) -> None:
     axes = np.array(
         [base.apply([np.sin(phi) * np.cos(a), np.sin(phi) * np.sin(a), np.cos(phi)]) for a in (0.0, 2 * np.pi / 3, 4 * np.pi / 3)]
     )
-    np.testing.assert_allclose(frames.reference_plane_normal(np.vstack([axes, axes])), s, atol=1e-9)
-    assert np.isclose(frames.disk_plane_angle(axes), phi)
+    np.testing.assert_allclose(geometry.reference_plane_normal(np.vstack([axes, axes])), s, atol=1e-9)
+    assert np.isclose(geometry.disk_plane_angle(axes), phi)
     alpha = np.arccos(axes[0] @ axes[1])
     assert np.isclose(alpha, np.arccos(-0.5 * np.sin(phi) ** 2 + np.cos(phi) ** 2))  # eq. 14
 
 
 def test_reference_plane_rejects_bad_axes() -> None:
     with pytest.raises(ValueError):
-        frames.reference_plane_normal(np.eye(3)[:2])
+        geometry.reference_plane_normal(np.eye(3)[:2])
     with pytest.raises(ValueError):
-        frames.reference_plane_normal(np.array([[1.0, 0, 0], [0, 1.0, 0], [np.sqrt(0.5), np.sqrt(0.5), 0]]))
+        geometry.reference_plane_normal(np.array([[1.0, 0, 0], [0, 1.0, 0], [np.sqrt(0.5), np.sqrt(0.5), 0]]))
 
 
 # ---------------------------------------------------------------- level attitude
 @SETTINGS
 @given(angles)
 def test_level_attitude_puts_normal_up(yaw: float) -> None:
-    q = frames.level_attitude(yaw)
+    q = geometry.level_attitude(yaw)
     n = np.ones(3) / np.sqrt(3.0)
     np.testing.assert_allclose(Rotation.from_quat(q).apply(n), [0.0, 0.0, 1.0], atol=1e-12)
-    assert frames.tilt_angle(q) < 1e-7
-    assert np.isclose(frames.wrap_angle(frames.level_yaw(q) - yaw), 0.0, atol=1e-9)
+    assert geometry.tilt_angle(q) < 1e-7
+    assert np.isclose(frames.wrap_angle(geometry.level_yaw(q) - yaw), 0.0, atol=1e-9)
 
 
 def test_level_attitude_zero_yaw_is_minimal_tilt() -> None:
-    q = frames.level_attitude(0.0)
+    q = geometry.level_attitude(0.0)
     assert np.isclose(Rotation.from_quat(q).magnitude(), np.arccos(1.0 / np.sqrt(3.0)))
     # the minimal rotation has no component along n or z: its axis is n x z
     axis = Rotation.from_quat(q).as_rotvec()
@@ -178,17 +177,17 @@ def test_level_attitude_zero_yaw_is_minimal_tilt() -> None:
 def test_level_attitude_custom_normal(yaw: float, normal: np.ndarray) -> None:
     if np.linalg.norm(normal) < 1e-2:
         return
-    q = frames.level_attitude(yaw, normal)
+    q = geometry.level_attitude(yaw, normal)
     np.testing.assert_allclose(Rotation.from_quat(q).apply(normal / np.linalg.norm(normal)), [0, 0, 1], atol=1e-9)
-    assert np.isclose(frames.wrap_angle(frames.level_yaw(q, normal) - yaw), 0.0, atol=1e-7)
+    assert np.isclose(frames.wrap_angle(geometry.level_yaw(q, normal) - yaw), 0.0, atol=1e-7)
 
 
 def test_level_attitude_degenerate_normals() -> None:
-    np.testing.assert_allclose(frames.level_attitude(0.0, [0, 0, 1.0]), [0, 0, 0, 1.0])
-    q = frames.level_attitude(0.3, [0, 0, -1.0])
+    np.testing.assert_allclose(geometry.level_attitude(0.0, [0, 0, 1.0]), [0, 0, 0, 1.0])
+    q = geometry.level_attitude(0.3, [0, 0, -1.0])
     np.testing.assert_allclose(Rotation.from_quat(q).apply([0, 0, -1.0]), [0, 0, 1.0], atol=1e-12)
     with pytest.raises(ValueError):
-        frames.level_attitude(0.0, [0.0, 0.0, 0.0])
+        geometry.level_attitude(0.0, [0.0, 0.0, 0.0])
 
 
 @SETTINGS
@@ -196,15 +195,15 @@ def test_level_attitude_degenerate_normals() -> None:
 def test_level_yaw_is_nearest_level_attitude(yaw: float, tilt_dir: float, tilt: float) -> None:
     # tilt a level attitude a little about a horizontal world axis: the nearest level yaw is close
     tilted = Rotation.from_rotvec(tilt * np.array([np.cos(tilt_dir), np.sin(tilt_dir), 0.0])) * Rotation.from_quat(
-        frames.level_attitude(yaw)
+        geometry.level_attitude(yaw)
     )
-    psi = frames.level_yaw(tilted.as_quat())
+    psi = geometry.level_yaw(tilted.as_quat())
     grid = np.linspace(-np.pi, np.pi, 2001)
-    candidates = Rotation.from_rotvec(np.outer(grid, [0.0, 0.0, 1.0])) * Rotation.from_quat(frames.level_attitude(0.0))
+    candidates = Rotation.from_rotvec(np.outer(grid, [0.0, 0.0, 1.0])) * Rotation.from_quat(geometry.level_attitude(0.0))
     best = float(np.min((candidates.inv() * tilted).magnitude()))
-    assert (Rotation.from_quat(frames.level_attitude(psi)).inv() * tilted).magnitude() <= best + 1e-6
+    assert (Rotation.from_quat(geometry.level_attitude(psi)).inv() * tilted).magnitude() <= best + 1e-6
 
 
 def test_level_attitude_airframe_normal() -> None:
     airframe = load_airframe(default_airframe_path())
-    np.testing.assert_allclose(frames.level_attitude(0.4, airframe), frames.level_attitude(0.4))
+    np.testing.assert_allclose(geometry.level_attitude(0.4, airframe), geometry.level_attitude(0.4))

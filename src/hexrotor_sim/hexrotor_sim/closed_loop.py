@@ -12,15 +12,22 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
+from hexrotor_control.allocation.allocator import Allocator
+from hexrotor_control.control.laws import (
+    AttitudeController,
+    AttitudeGains,
+    AttitudeReference,
+    PositionController,
+    PositionGains,
+    PositionReference,
+)
+from hexrotor_control.control.slew import AttitudeSlew, SlewLimits
+from hexrotor_control.model.airframe import Airframe
+from hexrotor_control.model.state import VehicleState
 
-from hexrotor_control.airframe import Airframe
-from hexrotor_control.allocation import Allocator
-from hexrotor_control.attitude_reference import AttitudeSlew, SlewLimits
-from hexrotor_control.control import (AttitudeController, AttitudeGains, AttitudeReference, PositionController,
-                                      PositionGains, PositionReference, VehicleState as ControlState)
 from hexrotor_sim.dynamics import Simulator
 from hexrotor_sim.sim_config import SimulationConfig, level_hover_commands
-from hexrotor_sim.state import VehicleState, quaternion_to_matrix
+from hexrotor_sim.state import SimulatorState, quaternion_to_matrix
 
 
 @dataclass(frozen=True)
@@ -61,9 +68,9 @@ class Trace:
         return {name: np.asarray(getattr(self, name)) for name in self.__dataclass_fields__}
 
 
-def hover_state(airframe: Airframe, position: np.ndarray, attitude: np.ndarray) -> VehicleState:
+def hover_state(airframe: Airframe, position: np.ndarray, attitude: np.ndarray) -> SimulatorState:
     """At rest at ``position``/``attitude`` with the rotors already at the hover commands."""
-    return VehicleState(position=position, velocity=np.zeros(3), attitude=attitude,
+    return SimulatorState(position=position, velocity=np.zeros(3), attitude=attitude,
                         body_rate=np.zeros(3), rotor=level_hover_commands(airframe, attitude))
 
 
@@ -83,7 +90,7 @@ class ControlChain:
         if self.slew is not None:
             self.slew.reset(t, attitude)
 
-    def update(self, t: float, state: ControlState, setpoint: Setpoint):
+    def update(self, t: float, state: VehicleState, setpoint: Setpoint):
         position_ref = PositionReference(position=setpoint.position)
         if self.slew is not None:
             if self._target is None or not np.array_equal(self._target, setpoint.attitude):
@@ -104,7 +111,7 @@ class ControlChain:
 
 def fly(airframe: Airframe, setpoints: list[Setpoint] | Callable[[float], Setpoint], duration: float,
         settings: LoopSettings | None = None, sim_config: SimulationConfig | None = None,
-        initial: VehicleState | None = None) -> Trace:
+        initial: SimulatorState | None = None) -> Trace:
     """Fly ``setpoints`` (a schedule, or a function of time) for ``duration`` seconds."""
     settings = settings or LoopSettings()
     simulator = Simulator(airframe, sim_config, initial)
@@ -117,7 +124,7 @@ def fly(airframe: Airframe, setpoints: list[Setpoint] | Callable[[float], Setpoi
     for k in range(steps + 1):
         t = k * period
         measured = simulator.measure()
-        state = ControlState(position=measured.position, velocity=measured.velocity,
+        state = VehicleState(position=measured.position, velocity=measured.velocity,
                              attitude=measured.attitude, angular_velocity=measured.body_rate)
         result = chain.update(t, state, schedule(t))
         _record(trace, t, measured, result, chain.last_reference)
@@ -141,7 +148,7 @@ def _schedule(setpoints: list[Setpoint]) -> Callable[[float], Setpoint]:
     return at
 
 
-def _record(trace: Trace, t: float, state: VehicleState, result, reference: AttitudeReference | None) -> None:
+def _record(trace: Trace, t: float, state: SimulatorState, result, reference: AttitudeReference | None) -> None:
     trace.time.append(t)
     trace.position.append(state.position.copy())
     trace.velocity.append(state.velocity.copy())

@@ -12,7 +12,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from hexrotor_sim.sim_config import PREFIX, GustConfig, NoiseConfig, RotorFailure
-from hexrotor_sim.state import VehicleState
+from hexrotor_sim.state import SimulatorState
 
 
 class GustModel:
@@ -54,7 +54,7 @@ class OdometryNoise:
     def reset(self) -> None:
         self._rng = np.random.default_rng(self._config.seed)
 
-    def measure(self, state: VehicleState) -> VehicleState:
+    def measure(self, state: SimulatorState) -> SimulatorState:
         noisy = state.copy()
         c = self._config
         if not c.enabled:

@@ -13,7 +13,7 @@ Equations (paper Sec. IV, written in the ENU world frame and the paper's body ax
 * motor lag (Sec. VIII's 0.1 s motor time constant): c' = (c_cmd - c)/tau,
   c_cmd clipped to [command_min, command_max]; tau = 0 -> c = c_cmd.
 
-The rotor wrench t_b, f_b is the forward model of ``hexrotor_control.effectiveness``
+The rotor wrench t_b, f_b is the forward model of ``hexrotor_control.model.effectiveness``
 (eq. 26 / 39) evaluated at the *actual* rotor state.
 
 Integration: classical RK4 on (r, r', q, w) with the rotor command held over the
@@ -38,9 +38,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from hexrotor_control.model.airframe import Airframe
+from hexrotor_control.model.effectiveness import (
+    constant_wrench,
+    effectiveness_matrix,
+    reaction_matrix,
+)
 
-from hexrotor_control.airframe import Airframe
-from hexrotor_control.effectiveness import constant_wrench, effectiveness_matrix, reaction_matrix
 from hexrotor_sim.disturbances import FailureSchedule, GustModel, OdometryNoise
 from hexrotor_sim.sim_config import (
     GroundConfig,
@@ -56,14 +60,14 @@ from hexrotor_sim.state import (
     BODY_RATE,
     RIGID_BODY_SIZE,
     VELOCITY,
-    VehicleState,
+    SimulatorState,
     level_quaternion,
     quaternion_to_matrix,
 )
 
 __all__ = [
     "Simulator",
-    "VehicleState",
+    "SimulatorState",
     "SimulationConfig",
     "GroundConfig",
     "GustConfig",
@@ -88,7 +92,7 @@ class Simulator:
         self,
         airframe: Airframe,
         config: SimulationConfig | None = None,
-        state: VehicleState | None = None,
+        state: SimulatorState | None = None,
     ) -> None:
         self.airframe = airframe
         self.config = config if config is not None else SimulationConfig()
@@ -126,9 +130,9 @@ class Simulator:
         self.reset(state)
 
     # ------------------------------------------------------------------ state
-    def initial_state(self) -> VehicleState:
+    def initial_state(self) -> SimulatorState:
         """At ``initial_position``, level (reference plane horizontal) at ``initial_yaw``, at rest, motors at the safe command."""
-        return VehicleState(
+        return SimulatorState(
             position=self.config.initial_position,
             velocity=np.zeros(3),
             attitude=level_quaternion(self.airframe.axes, self.config.initial_yaw),
@@ -136,7 +140,7 @@ class Simulator:
             rotor=self._safe.copy(),
         )
 
-    def reset(self, state: VehicleState | None = None, time: float = 0.0) -> None:
+    def reset(self, state: SimulatorState | None = None, time: float = 0.0) -> None:
         """Restart at ``state`` (default :meth:`initial_state`) and ``time``; reseeds gusts and noise."""
         state = self.initial_state() if state is None else state
         vector = state.to_vector()
@@ -160,9 +164,9 @@ class Simulator:
         self._contact()
 
     @property
-    def state(self) -> VehicleState:
+    def state(self) -> SimulatorState:
         """A copy of the true state."""
-        return VehicleState.from_vector(np.concatenate([self._rigid, self._rotor]))
+        return SimulatorState.from_vector(np.concatenate([self._rigid, self._rotor]))
 
     @property
     def time(self) -> float:
@@ -202,12 +206,12 @@ class Simulator:
         """Boolean mask of rotors failed at the current time."""
         return self._failures.failed(self._time)
 
-    def measure(self, state: VehicleState | None = None) -> VehicleState:
+    def measure(self, state: SimulatorState | None = None) -> SimulatorState:
         """Noisy odometry of ``state`` (default: the true state); the true state is unchanged."""
         return self._noise.measure(self.state if state is None else state)
 
     # ------------------------------------------------------------- integrate
-    def advance(self, rotor_cmd: np.ndarray, duration: float) -> VehicleState:
+    def advance(self, rotor_cmd: np.ndarray, duration: float) -> SimulatorState:
         """Hold ``rotor_cmd`` for ``duration`` s in equal substeps no longer than ``config.dt``."""
         duration = float(duration)
         if not math.isfinite(duration) or duration < 0.0:
@@ -217,7 +221,7 @@ class Simulator:
             self.step(rotor_cmd, duration / steps)
         return self.state
 
-    def step(self, rotor_cmd: np.ndarray, dt: float | None = None) -> VehicleState:
+    def step(self, rotor_cmd: np.ndarray, dt: float | None = None) -> SimulatorState:
         """One RK4 step of ``dt`` s (default ``config.dt``) with ``rotor_cmd`` held; returns the new state."""
         h = self.config.dt if dt is None else float(dt)
         if not math.isfinite(h) or h <= 0.0:

@@ -52,10 +52,10 @@ from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
-from hexrotor_sim.state import VehicleState, level_quaternion, quaternion_to_matrix
+from hexrotor_sim.state import SimulatorState, level_quaternion, quaternion_to_matrix
 
 if TYPE_CHECKING:  # no import cost (and no allocation/quadprog dependency) for the core
-    from hexrotor_control.airframe import Airframe
+    from hexrotor_control.model.airframe import Airframe
 
 PREFIX = "simulation."
 Vector3 = tuple[float, float, float]
@@ -388,10 +388,10 @@ def level_hover_commands(airframe: "Airframe", attitude: np.ndarray) -> np.ndarr
     """Rotor commands that hold the vehicle still at ``attitude`` (x, y, z, w, body -> world).
 
     Body wrench = [R^T (m g e_z), 0]: the weight carried, no torque (eq. 52 at rest, ENU), solved
-    by :class:`hexrotor_control.allocation.Allocator` (eq. 43 for fixed pitch, eq. 31-34 for
+    by :class:`hexrotor_control.allocation.allocator.Allocator` (eq. 43 for fixed pitch, eq. 31-34 for
     variable pitch). Raises ``ValueError`` if the airframe cannot hover there within its limits.
     """
-    from hexrotor_control.allocation import Allocator  # lazy: quadprog only when hovering
+    from hexrotor_control.allocation.allocator import Allocator
 
     rotation = quaternion_to_matrix(attitude)
     weight_body = rotation.T @ np.array([0.0, 0.0, float(airframe.mass) * float(airframe.gravity)])
@@ -404,11 +404,11 @@ def level_hover_commands(airframe: "Airframe", attitude: np.ndarray) -> np.ndarr
     return result.commands
 
 
-def hover_start_state(airframe: "Airframe", config: SimulationConfig) -> VehicleState:
+def hover_start_state(airframe: "Airframe", config: SimulationConfig) -> SimulatorState:
     """Initial state for ``start_hovering``: at ``initial_position`` (may be above the ground),
     level at ``initial_yaw``, at rest, rotors already at :func:`level_hover_commands`."""
     attitude = level_quaternion(airframe.axes, config.initial_yaw)
-    return VehicleState(
+    return SimulatorState(
         position=config.initial_position,
         velocity=np.zeros(3),
         attitude=attitude,

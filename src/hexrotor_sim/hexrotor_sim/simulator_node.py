@@ -60,7 +60,25 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
-from hexrotor_msgs.msg import RotorCommand
+from hexrotor_control.model.airframe import Airframe
+from hexrotor_control.model.state import VehicleState
+from hexrotor_control.nodes.common import (
+    RECORDED_STREAM_QOS,
+    STATUS_QOS,
+    STREAM_QOS,
+    config_defaults,
+    declare_airframe,
+    declare_from_defaults,
+    node_main,
+)
+from hexrotor_control.nodes.convert import (
+    BODY_FRAME,
+    InvalidMessage,
+    odom_to_msg,
+    set_stamp,
+    stamp_ns,
+    wrench_to_msg,
+)
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -68,11 +86,7 @@ from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
-from hexrotor_control.airframe import Airframe
-from hexrotor_control.control import VehicleState as OdometryState
-from hexrotor_control.ros_common import (RECORDED_STREAM_QOS, STATUS_QOS, STREAM_QOS, config_defaults,
-                                         declare_airframe, declare_from_defaults, node_main)
-from hexrotor_control.ros_convert import BODY_FRAME, InvalidMessage, odom_to_msg, set_stamp, stamp_ns, wrench_to_msg
+from hexrotor_msgs.msg import RotorCommand
 from hexrotor_sim.dynamics import Simulator
 from hexrotor_sim.sim_config import (
     RunConfig,
@@ -82,7 +96,7 @@ from hexrotor_sim.sim_config import (
     run_config_from_params,
     simulation_config_from_params,
 )
-from hexrotor_sim.state import VehicleState
+from hexrotor_sim.state import SimulatorState
 
 NODE_NAME = "simulator"
 DEFAULT_NAMESPACE = "/hexrotor"
@@ -107,9 +121,9 @@ def rotor_command_from_msg(msg: RotorCommand, airframe: Airframe) -> tuple[int, 
     return stamp_ns(msg.header.stamp), values
 
 
-def odometry_state(state: VehicleState) -> OdometryState:
+def odometry_state(state: SimulatorState) -> VehicleState:
     """The simulator's state (``body_rate``) as the control side's state (``angular_velocity``)."""
-    return OdometryState(position=state.position, velocity=state.velocity, attitude=state.attitude,
+    return VehicleState(position=state.position, velocity=state.velocity, attitude=state.attitude,
                          angular_velocity=state.body_rate)
 
 

@@ -2,7 +2,7 @@
 
 Conventions (docs/DESIGN.md): world = ROS ENU (z up); body = the paper's body
 axes (base_link); quaternion x, y, z, w (scipy order), body -> world; body rate
-in body axes. Flat vector layout (:meth:`VehicleState.to_vector`):
+in body axes. Flat vector layout (:meth:`SimulatorState.to_vector`):
 ``[position(3), velocity(3), attitude(4), body_rate(3), rotor(m)]``.
 """
 from __future__ import annotations
@@ -10,8 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from hexrotor_control.frames import level_attitude, quat_multiply as quaternion_multiply, reference_plane_normal
+from hexrotor_control.model.geometry import level_attitude, reference_plane_normal
 
 POSITION = slice(0, 3)
 VELOCITY = slice(3, 6)
@@ -21,7 +20,7 @@ RIGID_BODY_SIZE = 13
 
 
 @dataclass
-class VehicleState:
+class SimulatorState:
     """True (or measured) state of the vehicle.
 
     ``rotor`` is the *actual* rotor state after the motor lag: rotor speed in
@@ -45,7 +44,7 @@ class VehicleState:
         return np.concatenate([self.position, self.velocity, self.attitude, self.body_rate, self.rotor])
 
     @classmethod
-    def from_vector(cls, vector: np.ndarray) -> "VehicleState":
+    def from_vector(cls, vector: np.ndarray) -> "SimulatorState":
         vector = np.asarray(vector, dtype=float)
         return cls(
             position=vector[POSITION],
@@ -55,8 +54,8 @@ class VehicleState:
             rotor=vector[RIGID_BODY_SIZE:],
         )
 
-    def copy(self) -> "VehicleState":
-        return VehicleState.from_vector(self.to_vector())
+    def copy(self) -> "SimulatorState":
+        return SimulatorState.from_vector(self.to_vector())
 
     @property
     def rotation_matrix(self) -> np.ndarray:

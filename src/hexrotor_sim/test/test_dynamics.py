@@ -7,13 +7,13 @@ import math
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
-from scipy.spatial.transform import Rotation
-
-from hexrotor_control.airframe import Airframe, load_airframe
-from hexrotor_control.config_paths import config_dir, default_airframe_path
-from hexrotor_control.effectiveness import body_wrench, rotor_angular_momentum
-from hexrotor_control.params_file import read_params_file
+from hexrotor_control.model.airframe import Airframe, load_airframe
+from hexrotor_control.model.effectiveness import body_wrench, rotor_angular_momentum
+from hexrotor_control.model.params import (
+    config_dir,
+    default_airframe_path,
+    read_params_file,
+)
 from hexrotor_sim.dynamics import (
     GroundConfig,
     GustConfig,
@@ -21,10 +21,12 @@ from hexrotor_sim.dynamics import (
     RotorFailure,
     SimulationConfig,
     Simulator,
-    VehicleState,
+    SimulatorState,
     default_simulation_params,
     simulation_config_from_params,
 )
+from scipy.integrate import solve_ivp
+from scipy.spatial.transform import Rotation
 
 HOVER = 532.475  # rad/s, all six rotors (Table 1 with restored exponents)
 NO_GROUND = SimulationConfig(ground=GroundConfig(enabled=False))
@@ -41,8 +43,8 @@ def level_quaternion_scipy(yaw: float = 0.0) -> np.ndarray:
     return (Rotation.from_euler("z", yaw) * level).as_quat()
 
 
-def make_state(airframe: Airframe, z: float = 0.0, rotor: float = 0.0, rate=(0.0, 0.0, 0.0), attitude=None) -> VehicleState:
-    return VehicleState(
+def make_state(airframe: Airframe, z: float = 0.0, rotor: float = 0.0, rate=(0.0, 0.0, 0.0), attitude=None) -> SimulatorState:
+    return SimulatorState(
         position=[0.0, 0.0, z],
         velocity=np.zeros(3),
         attitude=level_quaternion_scipy() if attitude is None else attitude,
@@ -295,7 +297,7 @@ def test_advance_uses_equal_substeps_no_longer_than_dt(airframe):
 
 
 # --------------------------------------------------------------------------- invariants
-def kinetic_energy_and_world_momentum(airframe: Airframe, state: VehicleState) -> tuple[float, np.ndarray]:
+def kinetic_energy_and_world_momentum(airframe: Airframe, state: SimulatorState) -> tuple[float, np.ndarray]:
     rate = state.body_rate
     body_momentum = airframe.inertia @ rate + rotor_angular_momentum(airframe, state.rotor)
     return 0.5 * rate @ airframe.inertia @ rate, state.rotation_matrix @ body_momentum

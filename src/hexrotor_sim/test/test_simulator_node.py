@@ -17,25 +17,21 @@ from typing import Any, Callable
 import numpy as np
 import pytest
 
-from conftest import NodeRig, wait_for
+from conftest import NodeRig
 
 rclpy = pytest.importorskip("rclpy")
 
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
-from hexrotor_msgs.msg import RotorCommand  # noqa: E402
-from nav_msgs.msg import Odometry  # noqa: E402
-from rcl_interfaces.msg import Log  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy  # noqa: E402
-from rosgraph_msgs.msg import Clock as ClockMsg  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-
-from hexrotor_control.airframe import load_airframe  # noqa: E402
-from hexrotor_control.config_paths import airframe_path, config_dir, default_airframe_path  # noqa: E402
-from hexrotor_control.params_file import read_params_file  # noqa: E402
-from hexrotor_control.ros_common import STATUS_QOS, STREAM_QOS  # noqa: E402
-from hexrotor_control.ros_convert import InvalidMessage, set_stamp, stamp_ns  # noqa: E402
+from hexrotor_control.model.airframe import load_airframe
+from hexrotor_control.model.params import (
+    airframe_path,
+    config_dir,
+    default_airframe_path,
+    read_params_file,
+)
+from hexrotor_control.nodes.common import STATUS_QOS, STREAM_QOS
+from hexrotor_control.nodes.convert import InvalidMessage, set_stamp, stamp_ns
 from hexrotor_sim.dynamics import Simulator  # noqa: E402
 from hexrotor_sim.sim_config import (  # noqa: E402
     NoiseConfig,
@@ -49,6 +45,14 @@ from hexrotor_sim.sim_config import (  # noqa: E402
 )
 from hexrotor_sim.simulator_node import SimulatorNode, rotor_command_from_msg  # noqa: E402
 from hexrotor_sim.state import level_quaternion  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rcl_interfaces.msg import Log  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy  # noqa: E402
+from rosgraph_msgs.msg import Clock as ClockMsg  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+from hexrotor_msgs.msg import RotorCommand  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -399,7 +403,7 @@ def test_duration_ends_the_run(rig: Rig) -> None:
 
 
 def _run_simulator(*ros_args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
-    argv = [sys.executable, "-m", "hexrotor_control.cli", "run", "hexrotor_sim", "simulator", "--ros-args", *ros_args]
+    argv = [sys.executable, "-m", "hexrotor_bringup.cli.main", "run", "hexrotor_sim", "simulator", "--ros-args", *ros_args]
     return subprocess.run(argv, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
 
 

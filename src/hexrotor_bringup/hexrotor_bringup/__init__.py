@@ -1,0 +1,1 @@
+"""hexrotor_bringup: the node set, launch files, the `hexrotor` command, flight sessions and offline analysis."""

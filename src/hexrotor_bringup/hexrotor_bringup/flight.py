@@ -1,0 +1,112 @@
+"""Fly one maneuver with the node set as separate processes (DDS), and record the odometry.
+
+Used by `make demo` and the system tests. Determinism: controllers and allocator start first
+and receive the setpoint (transient-local) before the simulator starts, so every run begins at
+sim time 0 with the same inputs; in lockstep the run is then bit-for-bit repeatable.
+"""
+from __future__ import annotations
+
+import subprocess
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from hexrotor_control.model.airframe import load_airframe
+from hexrotor_control.model.params import airframe_path
+from hexrotor_control.nodes.common import RECORDED_STREAM_QOS, SETPOINT_QOS
+from hexrotor_control.nodes.convert import fill_quaternion, odom_from_msg, stamp_ns
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+
+from hexrotor_bringup.analysis.scenarios import START, attitude_step_target, level
+from hexrotor_bringup.processes import stop_process_groups
+
+
+@dataclass(frozen=True)
+class Flight:
+    label: str
+    airframe: str
+    step: np.ndarray
+    attitude_step: bool
+    params: tuple[str, ...]  # NODE:NAME:=VALUE for hexrotor up
+    duration: float  # s of simulated time
+
+
+def _up(only: list[str], airframe: str, params: list[str], namespace: str, log) -> subprocess.Popen:
+    argv = ["hexrotor", "up", "--ns", namespace, "--airframe", airframe, "--only", *only]
+    for item in params:
+        argv += ["-p", item]
+    return subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    stop_process_groups([proc], grace=15.0)
+
+
+def fly(flight: Flight, namespace: str, log, mode: str = "lockstep") -> dict[str, np.ndarray]:
+    """Fly ``flight`` under ``namespace``; node output to ``log``; returns time, position, attitude."""
+    airframe = load_airframe(airframe_path(flight.airframe))
+    target_attitude = attitude_step_target(airframe) if flight.attitude_step else level(airframe)
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("demo", namespace=namespace, context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    samples: list[tuple[int, np.ndarray, np.ndarray]] = []
+    node.create_subscription(Odometry, "odom", lambda m: samples.append(_sample(m)), RECORDED_STREAM_QOS)
+    rotors: list[tuple[int, np.ndarray]] = []  # actual rotor commands (rad/s, or pitch rad)
+    pitch = airframe.rotor_kind == "variable_pitch"
+    node.create_subscription(JointState, "rotor_state", lambda m: rotors.append(
+        (stamp_ns(m.header.stamp), np.array(m.position if pitch else m.velocity))), RECORDED_STREAM_QOS)
+    setpoint = node.create_publisher(PoseStamped, "setpoint/pose", SETPOINT_QOS)
+    msg = PoseStamped()
+    msg.header.frame_id = "odom"
+    p = START + flight.step
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in p)
+    fill_quaternion(msg.pose.orientation, target_attitude)
+    setpoint.publish(msg)
+    params = [*flight.params, f"simulator:duration:={flight.duration}", f"simulator:mode:={mode}",
+              "simulator:start_hovering:=true", "simulator:start_subscribers:=4",
+              f"simulator:simulation.initial_position:=[{START[0]},{START[1]},{START[2]}]"]
+    chain = _up(["position_controller", "attitude_controller", "allocator"], flight.airframe, params, namespace, log)
+    simulator = None
+    try:
+        _spin_until(executor, lambda: setpoint.get_subscription_count() >= 2, 20.0, "controllers to subscribe")
+        _spin_until(executor, lambda: False, 0.5, None)  # let the transient-local setpoint be delivered
+        simulator = _up(["simulator"], flight.airframe, params, namespace, log)
+        deadline = time.monotonic() + 60.0 + 10.0 * flight.duration
+        while simulator.poll() is None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        _spin_until(executor, lambda: False, 0.3, None)
+        if simulator.poll() is None:
+            raise RuntimeError("simulator did not finish in time")
+    finally:
+        if simulator is not None:
+            _stop(simulator)
+        _stop(chain)
+        node.destroy_node()
+        context.try_shutdown()
+    t = np.array([s[0] for s in samples]) * 1e-9
+    order = np.argsort(t, kind="stable")
+    rotors.sort(key=lambda r: r[0])
+    return {"rotor_start": rotors[0][1] if rotors else None, "rotor_end": rotors[-1][1] if rotors else None,
+            "rotor_unit": "rad" if pitch else "rad/s",
+            "time": t[order], "position": np.array([s[1] for s in samples])[order],
+            "attitude": np.array([s[2] for s in samples])[order], "target_attitude": target_attitude}
+
+
+def _sample(msg: Odometry) -> tuple[int, np.ndarray, np.ndarray]:
+    _, state = odom_from_msg(msg)
+    return stamp_ns(msg.header.stamp), state.position, state.attitude
+
+
+def _spin_until(executor, predicate, timeout: float, what: str | None) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            if what:
+                raise RuntimeError(f"timed out waiting for {what}")
+            return
+        executor.spin_once(timeout_sec=0.02)

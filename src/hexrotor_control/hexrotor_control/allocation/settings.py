@@ -1,0 +1,100 @@
+"""The allocator's settings: validated from the node's flattened parameters (config/allocator.yaml)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+METHODS = ("auto", "exact", "prioritized")
+
+
+UP_SOURCES = ("weight", "force")
+
+
+# parameter name -> meaning, for error messages and docs (defaults: config/allocator.yaml)
+PARAMETERS = {
+    "allocation.method": "auto | exact | prioritized",
+    "allocation.up_source": "weight | force",
+    "failed_rotors": "1-based rotor numbers, [0] = none",
+    "odom_timeout": "s",
+    "wrench_timeout": "s",
+    "failsafe_rate": "Hz",
+    "world_frame": "frame id of force_cmd",
+    "body_frame": "frame id of torque_cmd, rotor_cmd and allocation/status",
+}
+
+
+@dataclass(frozen=True)
+class AllocatorSettings:
+    method: str = "auto"
+    up_source: str = "weight"
+    failed_rotors: tuple[int, ...] = ()  # 0-based indices (the parameter is 1-based)
+    odom_timeout: float = 0.5
+    wrench_timeout: float = 0.5
+    failsafe_rate: float = 20.0
+    world_frame: str = "odom"
+    body_frame: str = "base_link"
+
+
+def _choice(params: Mapping[str, Any], name: str, choices: tuple[str, ...]) -> str:
+    value = params[name]
+    if not isinstance(value, str) or value not in choices:
+        raise ValueError(f"{name}: expected one of {', '.join(choices)}; got {value!r}")
+    return value
+
+
+def _positive(params: Mapping[str, Any], name: str, unit: str) -> float:
+    value = params[name]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{name}: expected a number ({unit}); got {value!r}")
+    value = float(value)
+    if not math.isfinite(value) or value <= 0.0:
+        raise ValueError(f"{name}: must be a positive finite number ({unit}); got {value!r}")
+    return value
+
+
+def _frame(params: Mapping[str, Any], name: str) -> str:
+    value = params[name]
+    if not isinstance(value, str) or not value.strip():
+        raise ValueError(f"{name}: expected a non-empty frame id; got {value!r}")
+    return value
+
+
+def parse_failed_rotors(value: Any, rotor_count: int) -> tuple[int, ...]:
+    """1-based rotor numbers ([0] or [] = none) -> sorted 0-based indices; at least one works."""
+    items = [value] if isinstance(value, (int, float)) and not isinstance(value, bool) else value
+    try:
+        numbers = list(items)
+    except TypeError:
+        raise ValueError(f"failed_rotors: expected a list of rotor numbers 1..{rotor_count}; got {value!r}") from None
+    if any(isinstance(n, bool) or not isinstance(n, (int, np.integer)) for n in numbers):
+        raise ValueError(f"failed_rotors: expected integers (1..{rotor_count}, [0] = none); got {numbers!r}")
+    numbers = [int(n) for n in numbers]
+    if numbers in ([], [0]):
+        return ()
+    if any(n < 1 or n > rotor_count for n in numbers):
+        raise ValueError(f"failed_rotors: rotor numbers are 1..{rotor_count} ([0] alone = none); got {numbers}")
+    if len(set(numbers)) != len(numbers):
+        raise ValueError(f"failed_rotors: repeated rotor number in {numbers}")
+    if len(numbers) >= rotor_count:
+        raise ValueError(f"failed_rotors: every rotor would be failed ({numbers})")
+    return tuple(sorted(n - 1 for n in numbers))
+
+
+def settings_from_params(params: Mapping[str, Any], rotor_count: int) -> AllocatorSettings:
+    """Validated settings from the node's flattened parameters; ValueError names the bad one."""
+    missing = [name for name in PARAMETERS if name not in params]
+    if missing:
+        raise ValueError(f"missing parameter(s): {', '.join(missing)}")
+    return AllocatorSettings(
+        method=_choice(params, "allocation.method", METHODS),
+        up_source=_choice(params, "allocation.up_source", UP_SOURCES),
+        failed_rotors=parse_failed_rotors(params["failed_rotors"], rotor_count),
+        odom_timeout=_positive(params, "odom_timeout", "s"),
+        wrench_timeout=_positive(params, "wrench_timeout", "s"),
+        failsafe_rate=_positive(params, "failsafe_rate", "Hz"),
+        world_frame=_frame(params, "world_frame"),
+        body_frame=_frame(params, "body_frame"),
+    )

@@ -1,0 +1,202 @@
+"""Setpoint tracking for both controllers: the latest pose or trajectory as a 6-DOF reference at an odometry stamp, and the attitude shaper (step or slew)."""
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from hexrotor_control.control.laws import AttitudeReference, PositionReference
+from hexrotor_control.control.parameters import PARAMETER_NAMES, validate_gain
+from hexrotor_control.control.slew import AttitudeSlew, SlewLimits
+from hexrotor_control.model.geometry import level_attitude, level_yaw
+from hexrotor_control.model.state import VehicleState
+
+HOLD, POSE, TRAJECTORY = "hold", "pose", "trajectory"  # Reference.kind
+
+
+
+ODOM_TIMEOUT_DEFAULT = 0.5  # s
+
+
+REFERENCE_MODES = ("step", "slew")
+
+
+# ---------------------------------------------------------------- parameters (no rclpy)
+def check_parameter(name: str, value: Any) -> Any:
+    """Validate one controller-node parameter; ValueError with the reason. Unknown names pass."""
+    if name in PARAMETER_NAMES:
+        return validate_gain(name, value)
+    if name == "odom_timeout":
+        if isinstance(value, (bool, str)) or not isinstance(value, (int, float)):
+            raise ValueError(f"odom_timeout: expected a number of seconds, got {value!r}")
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f"odom_timeout: must be finite and > 0 s, got {value!r}")
+        return float(value)
+    if name == "reference.mode":
+        if value not in REFERENCE_MODES:
+            raise ValueError(f"reference.mode: expected one of {', '.join(REFERENCE_MODES)}, got {value!r}")
+        return value
+    return value
+
+
+def reference_mode(params: Mapping[str, Any]) -> str:
+    """The attitude reference mode, ``reference.mode``: ``slew`` (default) or ``step``."""
+    return check_parameter("reference.mode", params.get("reference.mode", "slew"))
+
+
+# ---------------------------------------------------------------- setpoints (no rclpy)
+@dataclass(frozen=True)
+class Reference:
+    """A 6-DOF reference at one instant; ``kind``: hold, pose or trajectory (where it came from)."""
+
+    kind: str
+    position: PositionReference
+    attitude: AttitudeReference
+
+
+class SetpointTracker:
+    """The latest setpoint as references at odometry stamps (integer ns). See the module text."""
+
+    def __init__(self, normal: np.ndarray | None = None) -> None:
+        self._normal = normal  # reference plane normal (body axes); None: (1,1,1)/sqrt 3
+        self._state: VehicleState | None = None
+        self._last_ns: int | None = None
+        self._setpoint: Reference | None = None  # hold or pose
+        self._times: list[int] = []  # trajectory point times, ns (empty: no trajectory)
+        self._points: list[Reference] = []
+        self._unresolved = False  # something arrived before odometry with a zero quaternion
+        self.revision = 0  # incremented for every accepted setpoint (tests, diagnostics)
+
+    @property
+    def started(self) -> bool:
+        """An odometry has been seen (references exist)."""
+        return self._state is not None
+
+    @property
+    def last_stamp_ns(self) -> int | None:
+        return self._last_ns
+
+    def level_here(self) -> np.ndarray:
+        """Level attitude at the yaw of the latest odometry."""
+        assert self._state is not None
+        return level_attitude(level_yaw(self._state.attitude, self._normal), self._normal)
+
+    def _attitude(self, q: np.ndarray | None) -> np.ndarray | None:
+        if q is not None:
+            return np.asarray(q, dtype=float)
+        if self._state is None:
+            self._unresolved = True
+            return None
+        return self.level_here()
+
+    def odometry(self, stamp_ns: int, state: VehicleState) -> None:
+        first = self._state is None
+        self._state, self._last_ns = state, int(stamp_ns)
+        if not first:
+            return
+        if self._setpoint is None:
+            self._setpoint = Reference(HOLD, PositionReference(position=np.array(state.position, dtype=float)),
+                                       AttitudeReference(attitude=self.level_here()))
+        if self._unresolved:  # zero quaternions that arrived before any odometry
+            self._setpoint = _with_attitude(self._setpoint, self.level_here())
+            self._points = [_with_attitude(p, self.level_here()) for p in self._points]
+            self._unresolved = False
+
+    def set_pose(self, position: np.ndarray, attitude: np.ndarray | None) -> None:
+        """A pose setpoint (attitude None = level, current yaw); replaces any trajectory."""
+        q = self._attitude(attitude)
+        self._setpoint = Reference(POSE, PositionReference(position=np.array(position, dtype=float)),
+                                   AttitudeReference(attitude=q) if q is not None else _UNRESOLVED)
+        self._times, self._points = [], []
+        self.revision += 1
+
+    def set_trajectory(self, points: Sequence[Any], header_ns: int, receipt_ns: int) -> None:
+        """Trajectory points (:class:`~hexrotor_control.nodes.convert.TrajectoryPoint`).
+
+        Start: ``header_ns``; zero means the time of receipt — the latest odometry stamp, or
+        ``receipt_ns`` (the node clock) before any odometry. Until the first point is due, the
+        reference in force at receipt (a pose, the hold, or the previous trajectory's point) stays.
+        """
+        start = int(header_ns) if header_ns else (self._last_ns if self._last_ns is not None else int(receipt_ns))
+        if self._last_ns is not None:  # until the new one is due, the reference in force now stays
+            self._setpoint = self.sample(self._last_ns)
+        self._times = [start + int(p.time_from_start_ns) for p in points]
+        self._points = []
+        for p in points:
+            q = self._attitude(p.attitude)
+            self._points.append(Reference(
+                TRAJECTORY,
+                PositionReference(position=np.array(p.position, float), velocity=np.array(p.velocity, float),
+                                  acceleration=np.array(p.acceleration, float)),
+                AttitudeReference(attitude=q, angular_velocity=np.array(p.body_rate, float),
+                                  angular_acceleration=np.array(p.body_acceleration, float))
+                if q is not None else _UNRESOLVED))
+        self.revision += 1
+
+    def sample(self, stamp_ns: int) -> Reference | None:
+        """The reference at ``stamp_ns``; None before the first odometry."""
+        if self._state is None:
+            return None
+        if self._times and stamp_ns >= self._times[0]:
+            return self._points[bisect.bisect_right(self._times, stamp_ns) - 1]
+        return self._setpoint
+
+
+_UNRESOLVED = AttitudeReference(attitude=np.array([0.0, 0.0, 0.0, 1.0]))  # placeholder until odometry
+
+
+def _with_attitude(reference: Reference, q: np.ndarray) -> Reference:
+    if reference.attitude is not _UNRESOLVED:
+        return reference
+    return Reference(reference.kind, reference.position, AttitudeReference(attitude=q))
+
+
+class AttitudeShaper:
+    """``step``: the tracker's attitude reference as it is. ``slew``: pose/hold targets flown as an
+    :class:`AttitudeSlew` that starts from the measured attitude and rate at the first sample (and
+    after a switch to slew), and from the last trajectory point when a trajectory is left."""
+
+    def __init__(self, mode: str = "slew", limits: SlewLimits | None = None) -> None:
+        self.mode = check_parameter("reference.mode", mode)
+        self._limits = SlewLimits(enabled=True, max_rate=(limits or SlewLimits()).max_rate,
+                                  max_acceleration=(limits or SlewLimits()).max_acceleration)
+        self._slew = AttitudeSlew(self._limits)
+        self._started = False
+        self._last_t: float | None = None
+        self._last_trajectory: AttitudeReference | None = None
+
+    def configure(self, mode: str, limits: SlewLimits) -> None:
+        limits = SlewLimits(enabled=True, max_rate=limits.max_rate, max_acceleration=limits.max_acceleration)
+        if mode != self.mode:
+            self.mode = mode
+            self.restart()  # a new slew starts from the measured state
+        if limits != self._limits:
+            self._limits = limits
+            if self._started and self._last_t is not None:
+                self._slew.set_limits(self._last_t, limits)
+            else:
+                self._slew = AttitudeSlew(limits)
+
+    def restart(self) -> None:
+        """The next slew sample starts again from the measured attitude and rate (e.g. after a gap)."""
+        self._started = False
+        self._last_trajectory = None
+
+    def sample(self, t: float, state: VehicleState, reference: Reference) -> AttitudeReference:
+        self._last_t = t
+        if self.mode == "step":
+            return reference.attitude
+        if reference.kind == TRAJECTORY:
+            self._last_trajectory = reference.attitude
+            return reference.attitude
+        if not self._started:
+            self._slew.reset(t, state.attitude, state.angular_velocity)
+            self._started = True
+        elif self._last_trajectory is not None:
+            self._slew.reset(t, self._last_trajectory.attitude, self._last_trajectory.angular_velocity)
+        self._last_trajectory = None
+        self._slew.set_target(t, reference.attitude.attitude)
+        return self._slew.sample(t)

@@ -1,0 +1,170 @@
+"""Frame and quaternion conventions: the one place where conversions happen.
+
+Code conventions (DESIGN.md):
+- world frame ``odom`` is ROS ENU (x east, y north, z up, REP-103);
+- body frame is the paper's body axes (= ``base_link``), the characteristic
+  force axes (eq. 12): the rotor normals lie along body x, y, z;
+- quaternions are scipy/ROS order ``(x, y, z, w)`` and rotate body -> world
+  (``R`` maps body vectors to world vectors, like the paper's ``R``, eq. 49/60);
+- angular velocity ``omega_b`` is in body axes.
+
+The paper (Sec. IV-VII) is scalar-first ``(w, x, y, z)`` and its Earth frame is
+z-down (eq. 52: gravity is ``+m g`` along z). Here it is taken as NED (x north,
+y east, z down). The body axes are the same frame in both worlds.
+
+``quat_multiply`` is the single Hamilton-product helper (``p o q`` of the paper)
+for x,y,z,w quaternions; everything else uses :class:`scipy.spatial.transform.Rotation`.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+ArrayLike = Any
+
+# NED -> ENU for vectors: (e, n, u) = (y_ned, x_ned, -z_ned). Symmetric and its own
+# inverse; det = +1, so it is also a proper rotation (pi about (1, 1, 0)/sqrt(2)).
+NED_TO_ENU: np.ndarray = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+ENU_TO_NED: np.ndarray = NED_TO_ENU.T.copy()
+# FLU <-> FRD body axes (MAVLink/PX4 side): (x, -y, -z); pi about x, its own inverse.
+FLU_TO_FRD: np.ndarray = np.diag([1.0, -1.0, -1.0])
+UP_ENU: np.ndarray = np.array([0.0, 0.0, 1.0])
+
+_R_NED_TO_ENU = Rotation.from_matrix(NED_TO_ENU)
+_R_FLU_TO_FRD = Rotation.from_matrix(FLU_TO_FRD)
+IDENTITY_XYZW: np.ndarray = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+# ---------------------------------------------------------------- vectors
+def ned_to_enu(vector: ArrayLike) -> np.ndarray:
+    """World vector(s) ``(..., 3)`` from the paper's z-down Earth frame (NED) to ENU."""
+    return np.asarray(vector, dtype=float) @ NED_TO_ENU.T
+
+
+def enu_to_ned(vector: ArrayLike) -> np.ndarray:
+    """World vector(s) ``(..., 3)`` from ENU to the paper's z-down Earth frame (NED)."""
+    return np.asarray(vector, dtype=float) @ ENU_TO_NED.T
+
+
+def flu_to_frd(vector: ArrayLike) -> np.ndarray:
+    """Body vector(s) from FLU to FRD (and back: the map is its own inverse)."""
+    return np.asarray(vector, dtype=float) @ FLU_TO_FRD.T
+
+
+frd_to_flu = flu_to_frd
+
+
+def gravity_enu(gravity: float) -> np.ndarray:
+    """Gravitational acceleration in ENU: eq. 52's ``(0, 0, +g)`` z-down is ``(0, 0, -g)`` here."""
+    return -float(gravity) * UP_ENU
+
+
+# ---------------------------------------------------------------- quaternions
+def scalar_first_to_xyzw(q_wxyz: ArrayLike) -> np.ndarray:
+    """Paper order ``(w, x, y, z)`` -> scipy/ROS order ``(x, y, z, w)`` (works on ``(..., 4)``)."""
+    q = np.asarray(q_wxyz, dtype=float)
+    return np.concatenate([q[..., 1:4], q[..., :1]], axis=-1)
+
+
+def xyzw_to_scalar_first(q_xyzw: ArrayLike) -> np.ndarray:
+    """scipy/ROS order ``(x, y, z, w)`` -> paper order ``(w, x, y, z)``."""
+    q = np.asarray(q_xyzw, dtype=float)
+    return np.concatenate([q[..., 3:4], q[..., :3]], axis=-1)
+
+
+def quat_multiply(p: ArrayLike, q: ArrayLike) -> np.ndarray:
+    """Hamilton product ``p o q`` of x,y,z,w quaternions (``R(p o q) = R(p) R(q)``).
+
+    Works on non-unit quaternions too (needed for quaternion rates, eq. 71).
+    """
+    p = np.asarray(p, dtype=float)
+    q = np.asarray(q, dtype=float)
+    pv, pw = p[..., :3], p[..., 3:4]
+    qv, qw = q[..., :3], q[..., 3:4]
+    vector = pw * qv + qw * pv + np.cross(pv, qv)
+    scalar = pw * qw - np.sum(pv * qv, axis=-1, keepdims=True)
+    return np.concatenate([vector, scalar], axis=-1)
+
+
+def quat_conjugate(q: ArrayLike) -> np.ndarray:
+    """``q*`` (x,y,z,w): the inverse rotation of a unit quaternion."""
+    q = np.asarray(q, dtype=float)
+    return np.concatenate([-q[..., :3], q[..., 3:4]], axis=-1)
+
+
+def is_unit_quaternion(q: ArrayLike, tol: float = 1e-6) -> bool:
+    """True if ``q`` is four finite numbers with ``| |q| - 1 | <= tol``."""
+    try:
+        q = np.asarray(q, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        return False
+    return q.size == 4 and bool(np.all(np.isfinite(q))) and abs(float(np.linalg.norm(q)) - 1.0) <= tol
+
+
+def normalize_quaternion(q: ArrayLike, tol: float = 1e-3) -> np.ndarray:
+    """Renormalize a nearly-unit quaternion; ValueError for NaN/Inf, zero or far-from-unit input."""
+    q = np.asarray(q, dtype=float).reshape(-1)
+    if q.size != 4 or not np.all(np.isfinite(q)):
+        raise ValueError(f"quaternion must be 4 finite numbers, got {q!r}")
+    norm = float(np.linalg.norm(q))
+    if abs(norm - 1.0) > tol:
+        raise ValueError(f"quaternion norm {norm:.6g} is not 1 (tolerance {tol})")
+    return q / norm
+
+
+def canonical_quaternion(q: ArrayLike) -> np.ndarray:
+    """The representative of ``+-q`` with non-negative scalar part (shortest rotation)."""
+    q = np.asarray(q, dtype=float)
+    return -q if q[..., 3] < 0.0 else q.copy()
+
+
+# ---------------------------------------------------------------- attitudes
+def attitude_ned_to_enu(q_xyzw: ArrayLike, body_frd_to_flu: bool = False) -> np.ndarray:
+    """Body->world attitude w.r.t. the z-down (NED) Earth frame -> w.r.t. ENU (x,y,z,w).
+
+    ``R_enu = T R_ned`` with ``T`` = :data:`NED_TO_ENU`: the body axes are unchanged
+    (the paper's body axes are ``base_link``). ``body_frd_to_flu=True`` also changes the
+    body frame from FRD to FLU (``R_enu_flu = T R_ned_frd F``), for MAVLink-style input.
+    """
+    rot = _R_NED_TO_ENU * Rotation.from_quat(q_xyzw)
+    if body_frd_to_flu:
+        rot = rot * _R_FLU_TO_FRD
+    return rot.as_quat()
+
+
+def attitude_enu_to_ned(q_xyzw: ArrayLike, body_flu_to_frd: bool = False) -> np.ndarray:
+    """Inverse of :func:`attitude_ned_to_enu` (``R_ned = T^T R_enu``)."""
+    rot = _R_NED_TO_ENU.inv() * Rotation.from_quat(q_xyzw)
+    if body_flu_to_frd:
+        rot = rot * _R_FLU_TO_FRD
+    return rot.as_quat()
+
+
+def paper_to_ros_attitude(q_wxyz_ned: ArrayLike) -> np.ndarray:
+    """Paper quaternion (scalar-first, body -> z-down Earth) -> code quaternion (x,y,z,w, body -> ENU)."""
+    return attitude_ned_to_enu(scalar_first_to_xyzw(q_wxyz_ned))
+
+
+def ros_to_paper_attitude(q_xyzw_enu: ArrayLike) -> np.ndarray:
+    """Code quaternion (x,y,z,w, body -> ENU) -> paper quaternion (scalar-first, body -> z-down Earth)."""
+    return xyzw_to_scalar_first(attitude_enu_to_ned(q_xyzw_enu))
+
+
+def rotate_vector(q_xyzw: ArrayLike, vector: ArrayLike) -> np.ndarray:
+    """R(q) v: a body vector in world axes (q = x, y, z, w, body -> world)."""
+    return Rotation.from_quat(q_xyzw).apply(np.asarray(vector, dtype=float))
+
+
+def world_to_body(q_xyzw: ArrayLike, vector: ArrayLike) -> np.ndarray:
+    """R(q)^T v: a world vector in body axes (q = x, y, z, w, body -> world)."""
+    return Rotation.from_quat(q_xyzw).inv().apply(np.asarray(vector, dtype=float))
+
+
+def wrap_angle(angle: float) -> float:
+    """Angle wrapped to (-pi, pi]."""
+    wrapped = float(np.arctan2(np.sin(angle), np.cos(angle)))
+    return np.pi if wrapped == -np.pi else wrapped
+
+

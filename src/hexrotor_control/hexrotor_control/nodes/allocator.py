@@ -1,0 +1,248 @@
+"""allocator node: force_cmd (world) + torque_cmd (body) -> rotor_cmd + allocation/status.
+
+Thin: parameters, message conversions, calls into the core (``allocator_core`` for pairing,
+watchdog and status text; ``allocation.Allocator`` for the solve), publishing.
+
+Pairing: the controllers stamp force_cmd and torque_cmd with the odometry stamp they answer.
+When the latest force and the latest torque carry the same stamp s, newer than the last one
+allocated, the world force is rotated into body axes with the odometry of stamp s (the latest
+odometry if s is no longer held), allocated, and rotor_cmd + allocation/status are published
+stamped s - the lockstep simulator waits for exactly that stamp.
+
+Failsafe: odometry, force_cmd or torque_cmd older than its timeout on the steady clock of
+arrival (or never received) -> the airframe's safe_command at ``failsafe_rate``, stamped with
+the node clock, status failsafe=true / method "failsafe" / the reason. Transitions are logged
+once each way. Bad input is rejected with a rate-limited warning; the last good input is kept.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from hexrotor_control.allocation.allocator import (
+    AllocationResult,
+    Allocator,
+)
+from hexrotor_control.allocation.demand import up_direction
+from hexrotor_control.allocation.pairing import (
+    PairedDemand,
+    WrenchPairing,
+)
+from hexrotor_control.allocation.settings import (
+    AllocatorSettings,
+    settings_from_params,
+)
+from hexrotor_control.allocation.status import (
+    at_limits,
+    infeasibility_reason,
+)
+from hexrotor_control.nodes.common import (
+    STATUS_QOS,
+    STREAM_QOS,
+    config_defaults,
+    declare_airframe,
+    declare_from_defaults,
+    node_main,
+    set_parameters_result,
+)
+from hexrotor_control.nodes.convert import (
+    InvalidMessage,
+    fill_vector,
+    odom_from_msg,
+    set_stamp,
+    wrench_from_msg,
+)
+from hexrotor_msgs.msg import AllocationStatus, RotorCommand
+
+EXACT_WARNING = ("allocation.method=exact: the plain eq. 43 inverse with commands CLIPPED to the limits - "
+                 "a comparison mode that loses the vehicle when the wrench is infeasible (Sec. VIII.C)")
+
+
+class AllocatorNode(Node):
+    def __init__(self, **kwargs) -> None:
+        kwargs.setdefault("namespace", "/hexrotor")
+        super().__init__("allocator", **kwargs)
+        self.airframe = declare_airframe(self)
+        self._params = declare_from_defaults(self, config_defaults("allocator.yaml", "allocator"))
+        self.settings: AllocatorSettings = settings_from_params(self._params, self.airframe.rotor_count)
+        self._allocator = Allocator(self.airframe)
+        self._mode = (RotorCommand.MODE_COLLECTIVE_PITCH if self.airframe.rotor_kind == "variable_pitch"
+                      else RotorCommand.MODE_ROTOR_SPEED)
+        self._safe = self.airframe.safe_command.astype(float)
+        self.pairing = WrenchPairing()
+        self._failsafe_reason = ""  # why the output is the safe command ("" = it is not)
+        self._in_failsafe = False
+
+        self._rotor_pub = self.create_publisher(RotorCommand, "rotor_cmd", STREAM_QOS)
+        self._status_pub = self.create_publisher(AllocationStatus, "allocation/status", STATUS_QOS)
+        self.create_subscription(Odometry, "odom", self._on_odom, STREAM_QOS)
+        self.create_subscription(WrenchStamped, "force_cmd", self._on_force, STREAM_QOS)
+        self.create_subscription(WrenchStamped, "torque_cmd", self._on_torque, STREAM_QOS)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._watchdog = self._make_watchdog()
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        if self.settings.method == "exact":
+            self.get_logger().warning(EXACT_WARNING)
+        self.get_logger().info(
+            f"allocating for airframe {self.airframe.name!r} ({self.airframe.rotor_count} rotors, "
+            f"{self.airframe.rotor_kind}), method {self.settings.method}, up {self.settings.up_source}"
+            + (f", failed rotors {[i + 1 for i in self.settings.failed_rotors]}" if self.settings.failed_rotors else ""))
+
+    # ------------------------------------------------------------------ inputs
+    def _on_odom(self, msg: Odometry) -> None:
+        try:
+            stamp, state = odom_from_msg(msg)
+        except InvalidMessage as exc:
+            self.get_logger().warning(f"odom rejected: {exc}", throttle_duration_sec=1.0)
+            return
+        if self.pairing.add_odometry(stamp, state.attitude, time.monotonic()):
+            self.get_logger().info("odometry stamp went back in time: pairing restarted", throttle_duration_sec=1.0)
+        self._try_allocate()
+
+    def _on_force(self, msg: WrenchStamped) -> None:
+        try:
+            stamp, force, _ = wrench_from_msg(msg, "force_cmd")
+            self._check_frame(msg, "force_cmd", self.settings.world_frame)
+        except InvalidMessage as exc:
+            self.get_logger().warning(f"force_cmd rejected: {exc}", throttle_duration_sec=1.0)
+            return
+        self.pairing.add_force(stamp, force, time.monotonic())
+        self._try_allocate()
+
+    def _on_torque(self, msg: WrenchStamped) -> None:
+        try:
+            stamp, _, torque = wrench_from_msg(msg, "torque_cmd")
+            self._check_frame(msg, "torque_cmd", self.settings.body_frame)
+        except InvalidMessage as exc:
+            self.get_logger().warning(f"torque_cmd rejected: {exc}", throttle_duration_sec=1.0)
+            return
+        self.pairing.add_torque(stamp, torque, time.monotonic())
+        self._try_allocate()
+
+    @staticmethod
+    def _check_frame(msg: WrenchStamped, name: str, expected: str) -> None:
+        frame = msg.header.frame_id
+        if frame and frame != expected:
+            raise InvalidMessage(f"{name} is in frame {frame!r}, expected {expected!r}")
+
+    # ---------------------------------------------------------------- watchdog
+    def _stale_reason(self) -> str:
+        s = self.settings
+        return self.pairing.stale_reason(time.monotonic(), s.odom_timeout, s.wrench_timeout)
+
+    def _update_failsafe(self, reason: str) -> bool:
+        """Track failsafe transitions (logged once each way); True while in failsafe."""
+        if reason and not self._in_failsafe:
+            self._in_failsafe = True
+            self.pairing.restart()
+            self.get_logger().warning(f"failsafe: commanding the safe output ({reason})")
+        elif not reason and self._in_failsafe:
+            self._in_failsafe = False
+            self.get_logger().info("failsafe cleared: inputs fresh, allocating again")
+        self._failsafe_reason = reason
+        return self._in_failsafe
+
+    def _on_watchdog(self) -> None:
+        if self._update_failsafe(self._stale_reason()):
+            self._publish_safe(self._failsafe_reason)
+
+    def _make_watchdog(self):
+        return self.create_timer(1.0 / self.settings.failsafe_rate, self._on_watchdog, clock=self._steady)
+
+    # -------------------------------------------------------------- allocation
+    def _try_allocate(self) -> None:
+        if self._update_failsafe(self._stale_reason()):
+            return
+        demand = self.pairing.take()
+        if demand is None:
+            return
+        s = self.settings
+        up = up_direction(s.up_source, demand.attitude)
+        try:
+            result = self._allocator.allocate(demand.wrench, up=up, failed=s.failed_rotors, method=s.method)
+        except ValueError as exc:  # not expected after validation; never crash the loop
+            self.get_logger().error(f"allocation failed: {exc}", throttle_duration_sec=1.0)
+            self._publish_safe(f"allocation failed: {exc}", demand.stamp_ns, demand.wrench)
+            return
+        self._publish(demand, result, infeasibility_reason(result, up))
+
+    def _publish(self, demand: PairedDemand, result: AllocationResult, reason: str) -> None:
+        command = self._rotor_command(demand.stamp_ns, result.commands)
+        status = self._status(command, result.demanded_wrench, result.achieved_wrench,
+                              result.saturated | result.failed, result.feasible, False, result.method, reason,
+                              result.solve_time_s)
+        self._rotor_pub.publish(command)
+        self._status_pub.publish(status)
+
+    def _publish_safe(self, reason: str, stamp_ns: int | None = None, demanded: np.ndarray | None = None) -> None:
+        if stamp_ns is None:
+            stamp_ns = self.get_clock().now().nanoseconds
+        command = self._rotor_command(stamp_ns, self._safe)
+        failed = np.zeros(self.airframe.rotor_count, dtype=bool)
+        failed[list(self.settings.failed_rotors)] = True
+        status = self._status(command, np.zeros(6) if demanded is None else demanded,
+                              self._allocator.model.wrench(self._safe), at_limits(self.airframe, self._safe) | failed,
+                              False, True, "failsafe", reason, 0.0)
+        self._rotor_pub.publish(command)
+        self._status_pub.publish(status)
+
+    def _rotor_command(self, stamp_ns: int, values: np.ndarray) -> RotorCommand:
+        msg = RotorCommand()
+        set_stamp(msg.header, stamp_ns)
+        msg.header.frame_id = self.settings.body_frame
+        msg.mode = self._mode
+        msg.values = [float(v) for v in values]
+        return msg
+
+    @staticmethod
+    def _status(command: RotorCommand, demanded: np.ndarray, achieved: np.ndarray, saturated: np.ndarray,
+                feasible: bool, failsafe: bool, method: str, reason: str, solve_time: float) -> AllocationStatus:
+        msg = AllocationStatus()
+        msg.header = command.header
+        fill_vector(msg.demanded.force, demanded[:3])
+        fill_vector(msg.demanded.torque, demanded[3:])
+        fill_vector(msg.achieved.force, achieved[:3])
+        fill_vector(msg.achieved.torque, achieved[3:])
+        msg.saturated = [bool(v) for v in saturated]
+        msg.feasible = bool(feasible)
+        msg.failsafe = bool(failsafe)
+        msg.method = method
+        msg.reason = reason
+        msg.solve_time = float(solve_time)
+        return msg
+
+    # -------------------------------------------------------------- parameters
+    def _on_set_parameters(self, parameters):
+        updates = {p.name: p.value for p in parameters}
+        fixed = sorted(name for name in updates if name.startswith("airframe."))
+        if fixed:
+            return set_parameters_result(False, f"{', '.join(fixed)}: the airframe is read at start; "
+                                                "restart the allocator to change it")
+        merged = dict(self._params)
+        merged.update((name, value) for name, value in updates.items() if name in self._params)
+        try:
+            settings = settings_from_params(merged, self.airframe.rotor_count)
+        except ValueError as exc:
+            return set_parameters_result(False, str(exc))
+        previous, self._params, self.settings = self.settings, merged, settings
+        if settings.failsafe_rate != previous.failsafe_rate:
+            self.destroy_timer(self._watchdog)
+            self._watchdog = self._make_watchdog()
+        if settings.method == "exact" and previous.method != "exact":
+            self.get_logger().warning(EXACT_WARNING)
+        if settings != previous:
+            self.get_logger().info(f"allocator settings: {settings}")
+        return set_parameters_result(True)
+
+
+def main(args: list[str] | None = None) -> int:
+    return node_main(AllocatorNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

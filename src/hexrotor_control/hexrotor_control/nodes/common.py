@@ -1,0 +1,131 @@
+"""ROS-side plumbing shared by every node: parameters from config files, QoS, executor, main.
+
+Parameters: a node declares its parameters with defaults read from the shipped config files
+(``config/airframes/paper_hexrotor.yaml`` for ``airframe.*``, ``config/control.yaml`` etc. for
+the node's own section), so the files are the one source of truth; ``--params-file`` and
+``-p`` override them as usual.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+from typing import Any, Callable, Mapping
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import (
+    QoSDurabilityPolicy,
+    QoSHistoryPolicy,
+    QoSProfile,
+    QoSReliabilityPolicy,
+)
+from rclpy.signals import SignalHandlerOptions
+
+from hexrotor_control.model.airframe import Airframe, airframe_from_params
+from hexrotor_control.model.params import (
+    config_dir,
+    default_airframe_path,
+    read_params_file,
+)
+
+# High-rate streams (odom, force_cmd, torque_cmd, rotor_cmd): reliable, keep-last 5, volatile.
+# Reliable (not the sensor-data best effort) so the lockstep simulation never loses a sample;
+# a best-effort subscriber (e.g. a plotting tool) is still compatible with these publishers.
+STREAM_QOS = QoSProfile(depth=5, history=QoSHistoryPolicy.KEEP_LAST,
+                        reliability=QoSReliabilityPolicy.RELIABLE,
+                        durability=QoSDurabilityPolicy.VOLATILE)
+# The simulator's and bridge's outputs, and recorders' subscriptions: the same, with a deep
+# history, so a slow recorder (a demo, a test, a bag) catches up instead of losing samples —
+# reliable keep-last only retransmits what the writer (and reader) history still holds. The
+# controllers subscribe with STREAM_QOS: for them the newest sample is what matters.
+RECORDED_STREAM_QOS = QoSProfile(depth=1000, history=QoSHistoryPolicy.KEEP_LAST,
+                                 reliability=QoSReliabilityPolicy.RELIABLE,
+                                 durability=QoSDurabilityPolicy.VOLATILE)
+# Setpoints: reliable + transient-local, so a setpoint published before the node starts (or
+# once from the command line) is still delivered.
+SETPOINT_QOS = QoSProfile(depth=1, history=QoSHistoryPolicy.KEEP_LAST,
+                          reliability=QoSReliabilityPolicy.RELIABLE,
+                          durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+# Status streams: reliable, volatile.
+STATUS_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
+
+
+def config_defaults(file_name: str, node_name: str) -> dict[str, Any]:
+    """Flattened parameters of ``config/<file_name>`` that apply to ``node_name``."""
+    return read_params_file(config_dir() / file_name, node_name)
+
+
+def declare_from_defaults(node: Node, defaults: Mapping[str, Any]) -> dict[str, Any]:
+    """Declare each default as a parameter and return the values in force.
+
+    Dynamic typing lets a user's file say ``[0, 0, 0]`` where the default is ``[0.0, 0.0, 0.0]``;
+    the core validates the values (and names the bad one) when it builds its objects.
+    """
+    descriptor = ParameterDescriptor(dynamic_typing=True)
+    return {name: node.declare_parameter(name, default, descriptor).value
+            for name, default in defaults.items()}
+
+
+# Keys an airframe may have beyond those of the default (fixed-pitch) airframe file.
+_OPTIONAL_AIRFRAME_DEFAULTS: dict[str, Any] = {
+    "airframe.torque_offset": 0.0,
+    "airframe.fixed_speed": 0.0,
+    "airframe.rotor_inertia": 0.0,
+    "airframe.motor_time_constant": 0.0,
+}
+
+
+def declare_airframe(node: Node) -> Airframe:
+    """Declare ``airframe.*`` (defaults: the default airframe file) and build the Airframe."""
+    defaults = dict(_OPTIONAL_AIRFRAME_DEFAULTS)
+    defaults.update((k, v) for k, v in read_params_file(default_airframe_path()).items()
+                    if k.startswith("airframe."))
+    return airframe_from_params(declare_from_defaults(node, defaults))
+
+
+def node_main(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """Run one node until Ctrl-C/SIGTERM (or the node shuts its context); exit status 0.
+
+    Bad configuration (ValueError/OSError while building the node) -> one line on stderr, 2.
+    Spins EventsExecutor (DESIGN.md: lower latency and CPU than SingleThreadedExecutor) with a
+    ``spin_once`` loop: in the Jazzy rclpy wheels (7.1.6) ``EventsExecutor.spin()`` runs no
+    timers and ignores SIGINT/SIGTERM (it busy-loops at 100 % CPU). The signals are handled
+    here, not by rclpy's handler, so the loop ends between callbacks and the node is destroyed
+    before the context: no callback ever runs against a shut-down context.
+    """
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    status = 0
+    try:
+        node = node_factory()
+        try:
+            from rclpy.experimental import EventsExecutor
+
+            executor = EventsExecutor(context=node.context)
+        except ImportError:  # pragma: no cover - older rclpy
+            from rclpy.executors import SingleThreadedExecutor
+
+            executor = SingleThreadedExecutor(context=node.context)
+        executor.add_node(node)
+        while not stop.is_set() and node.context.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (ValueError, OSError) as exc:  # bad configuration: say so, no traceback
+        print(f"{getattr(node, 'get_name', lambda: 'node')()}: {exc}", file=sys.stderr)
+        status = 2
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return status
+
+
+def set_parameters_result(successful: bool, reason: str = "") -> SetParametersResult:
+    return SetParametersResult(successful=successful, reason=reason)

@@ -1,0 +1,171 @@
+"""Messages <-> core arrays: the one boundary where ROS message conventions meet the core.
+
+``nav_msgs/Odometry`` follows REP-105: pose in ``odom`` (ENU), twist in the child frame
+``base_link`` — so the linear velocity on the wire is body-axes and is rotated to world here.
+Quaternions on the wire and in the core are both x, y, z, w (body -> world): no reordering.
+Every ``*_from_msg`` validates (finite numbers, unit quaternion) and raises
+:class:`InvalidMessage` with a reason, which the node logs (rate-limited) and drops.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, Quaternion, Vector3, WrenchStamped
+from nav_msgs.msg import Odometry
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from hexrotor_control.model.frames import rotate_vector, world_to_body
+from hexrotor_control.model.state import VehicleState
+
+WORLD_FRAME = "odom"
+BODY_FRAME = "base_link"
+_UNIT_TOLERANCE = 1e-3  # |q| within this of 1 is accepted (and renormalised)
+
+
+class InvalidMessage(ValueError):
+    """A message whose content cannot be used; the text says why."""
+
+
+def stamp_ns(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def set_stamp(header, ns: int) -> None:
+    header.stamp.sec, header.stamp.nanosec = divmod(int(ns), 1_000_000_000)
+
+
+def vector(v: Vector3) -> np.ndarray:
+    return np.array([v.x, v.y, v.z], dtype=float)
+
+
+def quaternion(q: Quaternion) -> np.ndarray:
+    return np.array([q.x, q.y, q.z, q.w], dtype=float)
+
+
+def fill_vector(target: Vector3, values: np.ndarray) -> None:
+    target.x, target.y, target.z = (float(v) for v in values)
+
+
+def fill_quaternion(target: Quaternion, q: np.ndarray) -> None:
+    target.x, target.y, target.z, target.w = (float(v) for v in q)
+
+
+def _finite(name: str, values: np.ndarray) -> np.ndarray:
+    if not np.all(np.isfinite(values)):
+        raise InvalidMessage(f"{name} contains NaN or Inf")
+    return values
+
+
+def unit_quaternion(name: str, q: np.ndarray) -> np.ndarray:
+    _finite(name, q)
+    norm = float(np.linalg.norm(q))
+    if abs(norm - 1.0) > _UNIT_TOLERANCE:
+        raise InvalidMessage(f"{name} is not a unit quaternion (norm {norm:.6g})")
+    return q / norm
+
+
+def odom_from_msg(msg: Odometry) -> tuple[int, VehicleState]:
+    """(stamp_ns, validated state); linear velocity rotated from base_link (REP-105) to world."""
+    position = _finite("odom position", np.array([msg.pose.pose.position.x, msg.pose.pose.position.y,
+                                                   msg.pose.pose.position.z]))
+    attitude = unit_quaternion("odom orientation", quaternion(msg.pose.pose.orientation))
+    velocity_body = _finite("odom linear velocity", vector(msg.twist.twist.linear))
+    rate = _finite("odom angular velocity", vector(msg.twist.twist.angular))
+    state = VehicleState(position=position, velocity=rotate_vector(attitude, velocity_body),
+                         attitude=attitude, angular_velocity=rate)
+    return stamp_ns(msg.header.stamp), state
+
+
+def odom_to_msg(ns: int, state: VehicleState, msg: Odometry | None = None) -> Odometry:
+    """Odometry in ``odom`` (ENU) with twist in ``base_link`` (REP-105)."""
+    msg = msg or Odometry()
+    set_stamp(msg.header, ns)
+    msg.header.frame_id = WORLD_FRAME
+    msg.child_frame_id = BODY_FRAME
+    p = msg.pose.pose.position
+    p.x, p.y, p.z = (float(v) for v in state.position)
+    fill_quaternion(msg.pose.pose.orientation, state.attitude)
+    fill_vector(msg.twist.twist.linear, world_to_body(state.attitude, state.velocity))
+    fill_vector(msg.twist.twist.angular, state.angular_velocity)
+    return msg
+
+
+def wrench_from_msg(msg: WrenchStamped, name: str) -> tuple[int, np.ndarray, np.ndarray]:
+    """(stamp_ns, force, torque) of a WrenchStamped, validated."""
+    force = _finite(f"{name} force", vector(msg.wrench.force))
+    torque = _finite(f"{name} torque", vector(msg.wrench.torque))
+    return stamp_ns(msg.header.stamp), force, torque
+
+
+def wrench_to_msg(ns: int, frame: str, force: np.ndarray, torque: np.ndarray) -> WrenchStamped:
+    msg = WrenchStamped()
+    set_stamp(msg.header, ns)
+    msg.header.frame_id = frame
+    fill_vector(msg.wrench.force, force)
+    fill_vector(msg.wrench.torque, torque)
+    return msg
+
+
+@dataclass(frozen=True)
+class PoseSetpoint:
+    position: np.ndarray  # (3,) m, world
+    attitude: np.ndarray | None  # (4,) x,y,z,w, or None = "level, current yaw"
+    normalised: bool  # the quaternion was not unit and has been normalised (warn)
+
+
+def pose_setpoint_from_msg(msg: PoseStamped) -> PoseSetpoint:
+    """An all-zero quaternion (the ``ros2 topic pub`` default) means "level, current yaw"."""
+    position = _finite("setpoint position", np.array([msg.pose.position.x, msg.pose.position.y,
+                                                      msg.pose.position.z]))
+    q = _finite("setpoint orientation", quaternion(msg.pose.orientation))
+    norm = float(np.linalg.norm(q))
+    if norm == 0.0:
+        return PoseSetpoint(position, None, False)
+    if norm < 1e-6:
+        raise InvalidMessage(f"setpoint orientation is nearly zero (norm {norm:.3g}) but not zero")
+    return PoseSetpoint(position, q / norm, abs(norm - 1.0) > _UNIT_TOLERANCE)
+
+
+@dataclass(frozen=True)
+class TrajectoryPoint:
+    """One MultiDOFJointTrajectory point (first joint) as feed-forward for both controllers."""
+
+    time_from_start_ns: int
+    position: np.ndarray
+    velocity: np.ndarray  # world
+    acceleration: np.ndarray  # world
+    attitude: np.ndarray | None
+    body_rate: np.ndarray  # body axes (REP-105 twist angular, as for odometry)
+    body_acceleration: np.ndarray
+
+
+def trajectory_from_msg(msg: MultiDOFJointTrajectory) -> list[TrajectoryPoint]:
+    if not msg.points:
+        raise InvalidMessage("trajectory has no points")
+    points = []
+    last = -1
+    for index, point in enumerate(msg.points):
+        if not point.transforms:
+            raise InvalidMessage(f"trajectory point {index} has no transform")
+        t = point.transforms[0]
+        position = _finite(f"trajectory point {index} position", vector(t.translation))
+        q = _finite(f"trajectory point {index} rotation", quaternion(t.rotation))
+        attitude = None if not np.any(q) else unit_quaternion(f"trajectory point {index} rotation", q)
+        vel = point.velocities[0] if point.velocities else None
+        acc = point.accelerations[0] if point.accelerations else None
+        zero = np.zeros(3)
+        tfs = stamp_ns(point.time_from_start)
+        if tfs <= last:
+            raise InvalidMessage(f"trajectory point {index}: time_from_start not increasing")
+        last = tfs
+        points.append(TrajectoryPoint(
+            time_from_start_ns=tfs,
+            position=position,
+            velocity=_finite(f"point {index} velocity", vector(vel.linear)) if vel else zero,
+            acceleration=_finite(f"point {index} acceleration", vector(acc.linear)) if acc else zero,
+            attitude=attitude,
+            body_rate=_finite(f"point {index} angular velocity", vector(vel.angular)) if vel else zero,
+            body_acceleration=_finite(f"point {index} angular acceleration", vector(acc.angular)) if acc else zero,
+        ))
+    return points
