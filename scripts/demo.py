@@ -22,7 +22,7 @@ from hexrotor_bringup.analysis.scenarios import (
     attitude_progress,
     step_axis,
 )
-from hexrotor_bringup.flight import Flight, fly
+from hexrotor_bringup.flight import Flight, fly_node_set
 
 FLIGHTS = (
     Flight("VIII.B translation step", "paper_hexrotor", TRANSLATION_STEP, False,
@@ -49,7 +49,7 @@ def report(flight: Flight, trace: dict[str, np.ndarray]) -> list[str]:
             r = step_axis(t, position[:, axis], START[axis], START[axis] + flight.step[axis])
             lines.append(f"| {name} measured | {r.damping_ratio:.3f} | {r.natural_frequency:.3f} | {100 * r.overshoot:.1f}"
                          f" | {r.peak_time:.2f} | {r.settling_time:.2f} | {r.steady_state_error:.1e} |")
-        lines.append(f"| paper | 0.69 | 1.4 | | | | |")
+        lines.append("| paper | 0.69 | 1.4 | | | | |")
         lines.append(f"| linear theory (with 0.1 s lag) | {theory.damping_ratio:.3f} | {theory.natural_frequency:.3f}"
                      f" | {100 * theory.overshoot:.1f} | | | |")
         lines.append(f"largest Z deviation {1000 * np.max(np.abs(position[:, 2] - START[2])):.2f} mm; largest attitude"
@@ -61,8 +61,8 @@ def report(flight: Flight, trace: dict[str, np.ndarray]) -> list[str]:
         after10 = error[t >= 10.0]
         r = step_axis(t, progress, 0.0, angle)
         theory = attitude_loop()
-        lines.append(f"| zeta | omega_n rad/s | overshoot % | attitude error after 10 s (max) | final attitude error |"
-                     f" peak position deviation | final position deviation | max Z deviation |")
+        lines.append("| zeta | omega_n rad/s | overshoot % | attitude error after 10 s (max) | final attitude error |"
+                     " peak position deviation | final position deviation | max Z deviation |")
         lines.append("|---|---|---|---|---|---|---|---|")
         lines.append(f"| {r.damping_ratio:.3f} | {r.natural_frequency:.3f} | {100 * r.overshoot:.1f} |"
                      f" {np.degrees(after10.max()) if after10.size else float('nan'):.3f} deg | {np.degrees(error[-1]):.4f} deg |"
@@ -89,7 +89,7 @@ def main() -> int:
     with open(args.log, "wb") as log:
         for index, flight in enumerate(chosen):
             started = time.monotonic()
-            trace = fly(flight, f"/demo{index}", log)
+            trace = fly_node_set(flight, f"/demo{index}", log)
             for line in report(flight, trace):
                 print(line)
             print(f"(flown in {time.monotonic() - started:.1f} s wall)", flush=True)

@@ -14,7 +14,7 @@ import os
 import numpy as np
 import pytest
 from hexrotor_bringup.analysis.scenarios import START, TRANSLATION_STEP, step_axis
-from hexrotor_bringup.flight import Flight, fly
+from hexrotor_bringup.flight import Flight, fly_node_set
 
 pytestmark = pytest.mark.system
 
@@ -25,7 +25,7 @@ FLIGHT = Flight("VIII.B (8 s)", "paper_hexrotor", TRANSLATION_STEP, False,
 @pytest.fixture(scope="module")
 def lockstep_runs(tmp_path_factory):
     log = open(tmp_path_factory.mktemp("flights") / "nodes.log", "wb")
-    runs = [fly(FLIGHT, f"/determinism{os.getpid()}_{i}", log, mode="lockstep") for i in range(2)]
+    runs = [fly_node_set(FLIGHT, f"/determinism{os.getpid()}_{i}", log, mode="lockstep") for i in range(2)]
     log.close()
     return runs
 
@@ -40,7 +40,7 @@ def test_two_lockstep_runs_give_identical_odometry(ros_domain_id, lockstep_runs)
 
 def test_real_time_metrics_match_lockstep(ros_domain_id, lockstep_runs, tmp_path) -> None:
     with open(tmp_path / "nodes.log", "wb") as log:
-        realtime = fly(FLIGHT, f"/determinism{os.getpid()}_rt", log, mode="realtime")
+        realtime = fly_node_set(FLIGHT, f"/determinism{os.getpid()}_rt", log, mode="realtime")
     for axis in (0, 1):
         target = START[axis] + TRANSLATION_STEP[axis]
         lock = step_axis(lockstep_runs[0]["time"], lockstep_runs[0]["position"][:, axis], START[axis], target)

@@ -14,13 +14,19 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped
 from hexrotor_control.model.airframe import load_airframe
+from hexrotor_control.model.geometry import level_attitude
 from hexrotor_control.model.params import airframe_path
 from hexrotor_control.nodes.common import RECORDED_STREAM_QOS, SETPOINT_QOS
-from hexrotor_control.nodes.convert import fill_quaternion, odom_from_msg, stamp_ns
+from hexrotor_control.nodes.convert import (
+    fill_quaternion,
+    odom_from_msg,
+    rotor_state_from_msg,
+    stamp_ns,
+)
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
-from hexrotor_bringup.analysis.scenarios import START, attitude_step_target, level
+from hexrotor_bringup.analysis.scenarios import START, attitude_step_target
 from hexrotor_bringup.processes import stop_process_groups
 
 
@@ -45,10 +51,10 @@ def _stop(proc: subprocess.Popen) -> None:
     stop_process_groups([proc], grace=15.0)
 
 
-def fly(flight: Flight, namespace: str, log, mode: str = "lockstep") -> dict[str, np.ndarray]:
+def fly_node_set(flight: Flight, namespace: str, log, mode: str = "lockstep") -> dict[str, np.ndarray]:
     """Fly ``flight`` under ``namespace``; node output to ``log``; returns time, position, attitude."""
     airframe = load_airframe(airframe_path(flight.airframe))
-    target_attitude = attitude_step_target(airframe) if flight.attitude_step else level(airframe)
+    target_attitude = attitude_step_target(airframe) if flight.attitude_step else level_attitude(0.0, airframe)
     context = rclpy.context.Context()
     rclpy.init(context=context)
     node = rclpy.create_node("demo", namespace=namespace, context=context)
@@ -59,7 +65,7 @@ def fly(flight: Flight, namespace: str, log, mode: str = "lockstep") -> dict[str
     rotors: list[tuple[int, np.ndarray]] = []  # actual rotor commands (rad/s, or pitch rad)
     pitch = airframe.rotor_kind == "variable_pitch"
     node.create_subscription(JointState, "rotor_state", lambda m: rotors.append(
-        (stamp_ns(m.header.stamp), np.array(m.position if pitch else m.velocity))), RECORDED_STREAM_QOS)
+        (stamp_ns(m.header.stamp), rotor_state_from_msg(m, airframe))), RECORDED_STREAM_QOS)
     setpoint = node.create_publisher(PoseStamped, "setpoint/pose", SETPOINT_QOS)
     msg = PoseStamped()
     msg.header.frame_id = "odom"

@@ -6,14 +6,14 @@ import pytest
 from hexrotor_bringup.analysis.attainable import (
     hover_feasible,
     hover_feasible_fraction,
-    level_rotation,
     max_force,
     max_force_world,
 )
 from hexrotor_control.allocation.allocator import allocate
 from hexrotor_control.model.airframe import load_airframe
-from hexrotor_control.model.geometry import REFERENCE_NORMAL
+from hexrotor_control.model.geometry import REFERENCE_NORMAL, level_attitude
 from hexrotor_control.model.params import airframe_path
+from scipy.spatial.transform import Rotation
 
 FIXED = load_airframe(airframe_path("paper_hexrotor"))
 VARIABLE = load_airframe(airframe_path("paper_hexrotor_variable_pitch"))
@@ -23,7 +23,8 @@ PAIR_MAX = 2 * FIXED.thrust_coefficient * 900.0**2  # one pair at full speed, N
 
 
 def test_level_rotation_puts_n_xyz_up() -> None:
-    np.testing.assert_allclose(level_rotation(FIXED, 0.3).apply(REFERENCE_NORMAL), [0.0, 0.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(Rotation.from_quat(level_attitude(0.3, FIXED)).apply(REFERENCE_NORMAL), [0.0, 0.0, 1.0],
+                               atol=1e-12)
 
 
 def test_max_force_along_n_xyz_is_three_pairs_at_full_speed() -> None:

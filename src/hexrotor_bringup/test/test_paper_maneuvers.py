@@ -14,19 +14,20 @@ from hexrotor_bringup.analysis.scenarios import (
     attitude_error_angle,
     attitude_progress,
     attitude_step_target,
-    level,
     step_axis,
 )
 from hexrotor_control.model.airframe import load_airframe
+from hexrotor_control.model.geometry import level_attitude
 from hexrotor_control.model.params import airframe_path
-from hexrotor_sim.closed_loop import LoopSettings, Setpoint, fly, hover_state
+from hexrotor_sim.closed_loop import LoopSettings, Setpoint, fly_in_process
+from hexrotor_sim.sim_config import hover_state
 
 
 def _fly(name: str, target_attitude=None, step=np.zeros(3), duration=20.0, **settings):
     airframe = load_airframe(airframe_path(name))
-    start_attitude = level(airframe)
+    start_attitude = level_attitude(0.0, airframe)
     target = start_attitude if target_attitude is None else target_attitude(airframe)
-    trace = fly(airframe, [Setpoint(0.0, START + step, target)], duration, LoopSettings(**settings),
+    trace = fly_in_process(airframe, [Setpoint(0.0, START + step, target)], duration, LoopSettings(**settings),
                 initial=hover_state(airframe, START, start_attitude)).arrays()
     return airframe, trace, target
 
@@ -57,7 +58,7 @@ def test_translation_holds_altitude_and_attitude(translation) -> None:
 def test_attitude_step_bidirectional_airframe_converges_without_infeasibility() -> None:
     airframe, trace, target = _fly("paper_hexrotor_variable_pitch", attitude_step_target)
     # the attitude step as a scalar (rotation along the step axis) vs the lagged linear theory
-    progress, angle = attitude_progress(trace["attitude"], level(airframe), target)
+    progress, angle = attitude_progress(trace["attitude"], level_attitude(0.0, airframe), target)
     result = step_axis(trace["time"], progress, 0.0, angle)
     theory = attitude_loop(2 * np.pi * 0.2, 2 * np.pi, airframe.motor_time_constant)
     assert abs(result.damping_ratio - theory.damping_ratio) <= 0.02

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 from hexrotor_control.control.laws import body_rates_from_quaternion
+from hexrotor_control.control.parameters import validate_gain
 from hexrotor_control.control.slew import (
     AttitudeSlew,
     SlewLimits,
@@ -202,19 +203,6 @@ def test_reset_with_rate_brakes_to_hold() -> None:
     assert abs(abs(float(final.attitude @ q)) - 1.0) < 1e-12  # comes back to where it was reset
 
 
-def test_slew_disabled_passes_target_through() -> None:
-    slew = AttitudeSlew(SlewLimits(enabled=False))
-    slew.reset(0.0, geometry.level_attitude(0.0))
-    target = paper_maneuver_target()
-    slew.set_target(0.0, target)
-    ref = slew.sample(0.1)
-    np.testing.assert_allclose(ref.attitude, target)
-    np.testing.assert_allclose(ref.angular_velocity, 0.0)
-    # enabling mid-way re-plans from the reference at that time (the target): nothing moves
-    slew.set_limits(0.2, SlewLimits())
-    np.testing.assert_allclose(slew.sample(5.0).attitude, target)
-
-
 def test_first_target_without_reset_holds_it() -> None:
     slew = AttitudeSlew()
     with pytest.raises(RuntimeError):
@@ -227,7 +215,9 @@ def test_first_target_without_reset_holds_it() -> None:
 
 
 def test_slew_limits_from_params() -> None:
-    limits = slew_limits_from_params({"slew.enabled": False, "slew.max_rate": 0.8})
-    assert limits == SlewLimits(enabled=False, max_rate=0.8, max_acceleration=0.5)
+    limits = slew_limits_from_params({"slew.max_rate": 0.8})
+    assert limits == SlewLimits(max_rate=0.8, max_acceleration=0.5)
+    with pytest.raises(ValueError, match="slew.enabled: unknown"):  # reference.mode is the one switch
+        validate_gain("slew.enabled", True)
     with pytest.raises(ValueError, match="slew.max_acceleration"):
         slew_limits_from_params({"slew.max_acceleration": float("nan")})

@@ -389,7 +389,7 @@ def test_shipped_config_has_table3_defaults() -> None:
     assert pg.damping_ratio == 0.7 and pg.natural_frequency == pytest.approx(2 * math.pi * 0.2)
     assert ag.rate_gain == pytest.approx(2 * math.pi * 0.2) and ag.attitude_gain == pytest.approx(2 * math.pi)
     assert pg.integral_gain == 0.0
-    assert sl == SlewLimits(enabled=True, max_rate=0.5, max_acceleration=0.5)
+    assert sl == SlewLimits(max_rate=0.5, max_acceleration=0.5)
     assert "control_rate" not in pos and "control_rate" not in att  # the controllers run per odometry sample
 
 
@@ -407,7 +407,6 @@ def test_shipped_config_has_table3_defaults() -> None:
         ("attitude_gain", -2.0),
         ("attitude_gain", "fast"),
         ("slew.max_rate", -0.5),
-        ("slew.enabled", 1.0),
         ("damping_ratio", True),
     ],
 )

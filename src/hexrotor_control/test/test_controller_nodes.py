@@ -35,7 +35,6 @@ from hexrotor_control.control.parameters import (
 )
 from hexrotor_control.control.setpoints import AttitudeShaper, SetpointTracker
 from hexrotor_control.control.slew import AttitudeSlew, SlewLimits
-from hexrotor_control.control.watchdog import ArrivalWatchdog
 from hexrotor_control.model.airframe import load_airframe
 from hexrotor_control.model.geometry import (
     level_attitude,
@@ -233,7 +232,7 @@ def test_slew_mode_is_the_config_default_and_feeds_forward_the_slew(rig: Rig) ->
     assert node.shaper.mode == "slew"
     q0, w0 = tilted(0.2), np.array([0.1, 0.0, -0.1])
     controller = AttitudeController.from_airframe(AIRFRAME, attitude_gains())
-    limits = SlewLimits(True, node.get_parameter("slew.max_rate").value,
+    limits = SlewLimits(node.get_parameter("slew.max_rate").value,
                         node.get_parameter("slew.max_acceleration").value)
     slew = AttitudeSlew(limits)  # the node: reset at the first odometry, target = level at its yaw
     slew.reset(T0 * 1e-9, q0, w0)
@@ -466,8 +465,8 @@ def test_setpoints_before_the_first_odometry_resolve_at_it() -> None:
     np.testing.assert_allclose(due.attitude.attitude, level)
 
 
-def test_slew_restarts_from_the_measured_attitude_and_watchdog_fires_once() -> None:
-    shaper = AttitudeShaper("slew", SlewLimits(True, 0.5, 0.5))
+def test_slew_restarts_from_the_measured_attitude() -> None:
+    shaper = AttitudeShaper("slew", SlewLimits(0.5, 0.5))
     tracker = SetpointTracker(NORMAL)
     tracker.odometry(T0, state(attitude=tilted(0.0)))
     tracker.set_pose(np.zeros(3), tilted(1.0))
@@ -477,11 +476,6 @@ def test_slew_restarts_from_the_measured_attitude_and_watchdog_fires_once() -> N
     moved = tilted(0.5)
     again = shaper.sample(1001.0, state(attitude=moved), tracker.sample(T0))
     np.testing.assert_allclose(again.attitude, moved, atol=1e-12)
-    dog = ArrivalWatchdog(0.5)
-    assert not dog.check(100.0)  # never fed: nothing to stop
-    dog.feed(100.0)
-    assert not dog.check(100.5) and dog.check(100.6) and not dog.check(101.0)
-    assert dog.feed(101.0) and not dog.stale
 
 
 # ---------------------------------------------------------------- the installed executable

@@ -13,6 +13,7 @@ from typing import Callable
 
 import numpy as np
 from hexrotor_control.allocation.allocator import Allocator
+from hexrotor_control.allocation.demand import body_wrench_demand, up_direction
 from hexrotor_control.control.laws import (
     AttitudeController,
     AttitudeGains,
@@ -26,8 +27,8 @@ from hexrotor_control.model.airframe import Airframe
 from hexrotor_control.model.state import VehicleState
 
 from hexrotor_sim.dynamics import Simulator
-from hexrotor_sim.sim_config import SimulationConfig, level_hover_commands
-from hexrotor_sim.state import SimulatorState, quaternion_to_matrix
+from hexrotor_sim.sim_config import SimulationConfig
+from hexrotor_sim.state import SimulatorState
 
 
 @dataclass(frozen=True)
@@ -68,12 +69,6 @@ class Trace:
         return {name: np.asarray(getattr(self, name)) for name in self.__dataclass_fields__}
 
 
-def hover_state(airframe: Airframe, position: np.ndarray, attitude: np.ndarray) -> SimulatorState:
-    """At rest at ``position``/``attitude`` with the rotors already at the hover commands."""
-    return SimulatorState(position=position, velocity=np.zeros(3), attitude=attitude,
-                        body_rate=np.zeros(3), rotor=level_hover_commands(airframe, attitude))
-
-
 class ControlChain:
     """Position controller + attitude controller (+ slew) + allocator, one call per sample."""
 
@@ -102,14 +97,12 @@ class ControlChain:
         self.last_reference = attitude_ref
         force_world = self.position_controller.update(t, state, position_ref).force  # eq. 53
         torque = self.attitude_controller.update(t, state, attitude_ref).torque  # eq. 55
-        rotation = quaternion_to_matrix(state.attitude)
-        body_force = rotation.T @ force_world  # eq. 43: R^T f0
-        up_body = rotation.T @ np.array([0.0, 0.0, 1.0])  # the weight-holding direction
-        return self.allocator.allocate(np.concatenate([body_force, torque]), up=up_body,
+        wrench = body_wrench_demand(state.attitude, force_world, torque)  # eq. 43: R^T f0
+        return self.allocator.allocate(wrench, up=up_direction("weight", state.attitude),
                                        method=self.settings.allocation_method)
 
 
-def fly(airframe: Airframe, setpoints: list[Setpoint] | Callable[[float], Setpoint], duration: float,
+def fly_in_process(airframe: Airframe, setpoints: list[Setpoint] | Callable[[float], Setpoint], duration: float,
         settings: LoopSettings | None = None, sim_config: SimulationConfig | None = None,
         initial: SimulatorState | None = None) -> Trace:
     """Fly ``setpoints`` (a schedule, or a function of time) for ``duration`` seconds."""
@@ -124,9 +117,7 @@ def fly(airframe: Airframe, setpoints: list[Setpoint] | Callable[[float], Setpoi
     for k in range(steps + 1):
         t = k * period
         measured = simulator.measure()
-        state = VehicleState(position=measured.position, velocity=measured.velocity,
-                             attitude=measured.attitude, angular_velocity=measured.body_rate)
-        result = chain.update(t, state, schedule(t))
+        result = chain.update(t, measured.vehicle_state(), schedule(t))
         _record(trace, t, measured, result, chain.last_reference)
         if k < steps:
             simulator.advance(result.commands, period)

@@ -39,11 +39,9 @@ import math
 
 import numpy as np
 from hexrotor_control.model.airframe import Airframe
-from hexrotor_control.model.effectiveness import (
-    constant_wrench,
-    effectiveness_matrix,
-    reaction_matrix,
-)
+from hexrotor_control.model.effectiveness import ForwardModel
+from hexrotor_control.model.frames import rotate_vector, world_to_body
+from hexrotor_control.model.geometry import level_attitude
 
 from hexrotor_sim.disturbances import FailureSchedule, GustModel, OdometryNoise
 from hexrotor_sim.sim_config import (
@@ -61,8 +59,6 @@ from hexrotor_sim.state import (
     RIGID_BODY_SIZE,
     VELOCITY,
     SimulatorState,
-    level_quaternion,
-    quaternion_to_matrix,
 )
 
 __all__ = [
@@ -75,8 +71,6 @@ __all__ = [
     "RotorFailure",
     "default_simulation_params",
     "simulation_config_from_params",
-    "level_quaternion",
-    "quaternion_to_matrix",
 ]
 
 
@@ -110,10 +104,7 @@ class Simulator:
         if safe.size != m:
             safe = np.zeros(m)
         self._safe = np.clip(safe, self._command_min, self._command_max)
-        # eq. 26 / 39 forward model, precomputed: w = B a(c) + B_r c^2 + w_0
-        self._effectiveness = effectiveness_matrix(airframe)
-        self._reaction = reaction_matrix(airframe) if self._variable_pitch else None
-        self._constant = constant_wrench(airframe)
+        self._forward = ForwardModel(airframe)  # eq. 26 / 39: w = B a(c) + B_r c^2 + w_0
         # eq. 49: h_r = J_r sum_i s_i v_i n_i = H v (body axes)
         self._momentum_map = float(airframe.rotor_inertia) * (airframe.spins[:, None] * airframe.axes).T
         self._gyroscopic = airframe.rotor_inertia > 0.0
@@ -135,7 +126,7 @@ class Simulator:
         return SimulatorState(
             position=self.config.initial_position,
             velocity=np.zeros(3),
-            attitude=level_quaternion(self.airframe.axes, self.config.initial_yaw),
+            attitude=level_attitude(self.config.initial_yaw, self.airframe),
             body_rate=np.zeros(3),
             rotor=self._safe.copy(),
         )
@@ -159,8 +150,8 @@ class Simulator:
         self._gust.reset()
         self._noise.reset()
         self._on_ground = False
-        self._rotor_wrench = self._wrench(self._rotor)
-        self._applied_wrench = self._rotor_wrench.copy()
+        self._rotor_wrench = self._forward.wrench(self._rotor)
+        self._applied_inputs: tuple | None = None  # the last step's wrench inputs (applied_wrench)
         self._contact()
 
     @property
@@ -191,7 +182,9 @@ class Simulator:
     def applied_wrench(self) -> np.ndarray:
         """Body wrench [f, t] at the end of the last step: rotors (incl. the -h_r' motor reaction)
         plus drag and external disturbances; no gravity, no ground reaction, no inertial terms."""
-        return self._applied_wrench.copy()
+        if self._applied_inputs is None:
+            return self._rotor_wrench.copy()
+        return self._disturbed_wrench(*self._applied_inputs)
 
     @property
     def on_ground(self) -> bool:
@@ -253,7 +246,7 @@ class Simulator:
         self._time += h
         self._gust.advance(h)
         self._rotor_wrench = stages[2][0].copy()
-        self._applied_wrench = self._disturbed_wrench(stages[2], air)
+        self._applied_inputs = (stages[2], air, y[ATTITUDE].copy(), y[VELOCITY].copy())  # before contact
         self._contact()
         return self.state
 
@@ -270,15 +263,9 @@ class Simulator:
             command = np.where(failed, self._safe, command)
         return command
 
-    def _wrench(self, rotor: np.ndarray) -> np.ndarray:
-        """Body wrench of the rotors at actual state ``rotor`` (eq. 26 / 39)."""
-        if self._variable_pitch:  # eq. 26: B theta + B_r theta^2 + w_0 (eq. 16, 23)
-            return self._effectiveness @ rotor + self._reaction @ (rotor * rotor) + self._constant
-        return self._effectiveness @ (rotor * np.abs(rotor))  # eq. 39: B v^2 (eq. 35, 37)
-
     def _stage_input(self, rotor: np.ndarray, rotor_rate: np.ndarray) -> tuple[np.ndarray, list[float]]:
         """Rotor wrench and the RK4-stage constants [f_b(3), t_b - h_r'(3), h_r(3)] as floats."""
-        wrench = self._wrench(rotor)
+        wrench = self._forward.wrench(rotor)
         torque = wrench[3:] + self._external_torque
         if self._variable_pitch:
             momentum = self._constant_momentum  # fixed speed: h_r' = 0
@@ -336,12 +323,13 @@ class Simulator:
             ]
         )
 
-    def _disturbed_wrench(self, stage: tuple[np.ndarray, list[float]], air: np.ndarray) -> np.ndarray:
+    def _disturbed_wrench(self, stage: tuple[np.ndarray, list[float]], air: np.ndarray, attitude: np.ndarray,
+                          velocity: np.ndarray) -> np.ndarray:
+        """Rotor wrench plus drag and the external force, in body axes (computed when asked for)."""
         wrench, constants = stage
         torque = np.asarray(constants[3:6])
-        rotation = quaternion_to_matrix(self._rigid[ATTITUDE])
-        force_world = self._external_force + self.config.drag * (air - self._rigid[VELOCITY])
-        return np.concatenate([wrench[:3] + rotation.T @ force_world, torque])
+        force_world = self._external_force + self.config.drag * (air - velocity)
+        return np.concatenate([wrench[:3] + world_to_body(attitude, force_world), torque])
 
     def _contact(self) -> None:
         """Ground plane (not in the paper): clamp, then rest or lift off (module docstring)."""
@@ -350,9 +338,8 @@ class Simulator:
             self._on_ground = False
             return
         self._rigid[2] = ground.height
-        rotation = quaternion_to_matrix(self._rigid[ATTITUDE])
         at_rest = self.config.drag * self.wind[2]  # drag on a vehicle at rest
-        lift = (rotation @ self._rotor_wrench[:3])[2] + self._external_force[2] + at_rest
+        lift = rotate_vector(self._rigid[ATTITUDE], self._rotor_wrench[:3])[2] + self._external_force[2] + at_rest
         if lift <= self._mass * self._gravity:
             self._rigid[VELOCITY] = 0.0
             self._rigid[BODY_RATE] = 0.0

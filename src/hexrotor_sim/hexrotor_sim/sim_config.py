@@ -51,8 +51,9 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
+from hexrotor_control.model.geometry import level_attitude
 
-from hexrotor_sim.state import SimulatorState, level_quaternion, quaternion_to_matrix
+from hexrotor_sim.state import SimulatorState
 
 if TYPE_CHECKING:  # no import cost (and no allocation/quadprog dependency) for the core
     from hexrotor_control.model.airframe import Airframe
@@ -385,17 +386,14 @@ def run_config_from_params(params: Mapping[str, Any]) -> RunConfig:
 
 # ------------------------------------------------------------------ hover start
 def level_hover_commands(airframe: "Airframe", attitude: np.ndarray) -> np.ndarray:
-    """Rotor commands that hold the vehicle still at ``attitude`` (x, y, z, w, body -> world).
+    """Rotor commands that hold the vehicle still at ``attitude`` (x, y, z, w, body -> world):
+    :func:`hexrotor_control.allocation.demand.hover_allocation`. Raises ``ValueError`` if the
+    airframe cannot hover there within its limits."""
+    from hexrotor_control.allocation.demand import (
+        hover_allocation,  # lazy: quadprog only when hovering
+    )
 
-    Body wrench = [R^T (m g e_z), 0]: the weight carried, no torque (eq. 52 at rest, ENU), solved
-    by :class:`hexrotor_control.allocation.allocator.Allocator` (eq. 43 for fixed pitch, eq. 31-34 for
-    variable pitch). Raises ``ValueError`` if the airframe cannot hover there within its limits.
-    """
-    from hexrotor_control.allocation.allocator import Allocator
-
-    rotation = quaternion_to_matrix(attitude)
-    weight_body = rotation.T @ np.array([0.0, 0.0, float(airframe.mass) * float(airframe.gravity)])
-    result = Allocator(airframe).allocate(np.concatenate([weight_body, np.zeros(3)]))
+    result = hover_allocation(airframe, attitude)
     if not result.feasible:
         raise ValueError(
             f"start_hovering: airframe {airframe.name!r} cannot hover at its initial attitude within its "
@@ -404,14 +402,14 @@ def level_hover_commands(airframe: "Airframe", attitude: np.ndarray) -> np.ndarr
     return result.commands
 
 
+def hover_state(airframe: "Airframe", position: np.ndarray, attitude: np.ndarray) -> SimulatorState:
+    """At rest at ``position``/``attitude`` with the rotors already at :func:`level_hover_commands`."""
+    return SimulatorState(position=position, velocity=np.zeros(3), attitude=attitude, body_rate=np.zeros(3),
+                          rotor=level_hover_commands(airframe, attitude))
+
+
 def hover_start_state(airframe: "Airframe", config: SimulationConfig) -> SimulatorState:
     """Initial state for ``start_hovering``: at ``initial_position`` (may be above the ground),
     level at ``initial_yaw``, at rest, rotors already at :func:`level_hover_commands`."""
-    attitude = level_quaternion(airframe.axes, config.initial_yaw)
-    return SimulatorState(
-        position=config.initial_position,
-        velocity=np.zeros(3),
-        attitude=attitude,
-        body_rate=np.zeros(3),
-        rotor=level_hover_commands(airframe, attitude),
-    )
+    return hover_state(airframe, np.asarray(config.initial_position, dtype=float),
+                       level_attitude(config.initial_yaw, airframe))

@@ -57,11 +57,8 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
-from hexrotor_control.model.airframe import Airframe
-from hexrotor_control.model.state import VehicleState
 from hexrotor_control.nodes.common import (
     RECORDED_STREAM_QOS,
     STATUS_QOS,
@@ -75,8 +72,8 @@ from hexrotor_control.nodes.convert import (
     BODY_FRAME,
     InvalidMessage,
     odom_to_msg,
-    set_stamp,
-    stamp_ns,
+    rotor_command_from_msg,
+    rotor_state_to_msg,
     wrench_to_msg,
 )
 from nav_msgs.msg import Odometry
@@ -96,35 +93,14 @@ from hexrotor_sim.sim_config import (
     run_config_from_params,
     simulation_config_from_params,
 )
-from hexrotor_sim.state import SimulatorState
 
 NODE_NAME = "simulator"
 DEFAULT_NAMESPACE = "/hexrotor"
 LOCKSTEP = "lockstep"
 REALTIME = "realtime"
-COMMAND_MODES = {"fixed_pitch": RotorCommand.MODE_ROTOR_SPEED, "variable_pitch": RotorCommand.MODE_COLLECTIVE_PITCH}
 STATUS_PERIOD = 1.0  # s wall
 CLOCK_QOS = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE)
 LOG_THROTTLE = 1.0  # s
-
-
-def rotor_command_from_msg(msg: RotorCommand, airframe: Airframe) -> tuple[int, np.ndarray]:
-    """(stamp_ns, commands) of a rotor_cmd for ``airframe``; :class:`InvalidMessage` says why not."""
-    expected_mode = COMMAND_MODES[airframe.rotor_kind]
-    if msg.mode != expected_mode:
-        raise InvalidMessage(f"mode {msg.mode}, but the {airframe.rotor_kind} airframe takes mode {expected_mode}")
-    values = np.array(msg.values, dtype=float)
-    if values.size != airframe.rotor_count:
-        raise InvalidMessage(f"{values.size} values, but the airframe has {airframe.rotor_count} rotors")
-    if not np.all(np.isfinite(values)):
-        raise InvalidMessage("values contain NaN or Inf")
-    return stamp_ns(msg.header.stamp), values
-
-
-def odometry_state(state: SimulatorState) -> VehicleState:
-    """The simulator's state (``body_rate``) as the control side's state (``angular_velocity``)."""
-    return VehicleState(position=state.position, velocity=state.velocity, attitude=state.attitude,
-                         angular_velocity=state.body_rate)
 
 
 def simulator_defaults() -> dict[str, object]:
@@ -284,27 +260,14 @@ class SimulatorNode(Node):
     def _prepare_outputs(self) -> None:
         """Messages of the current sample, built (and the odometry noise drawn) once per step."""
         stamp = self.sim_time_ns
-        odom = odom_to_msg(stamp, odometry_state(self.simulator.measure()))
+        odom = odom_to_msg(stamp, self.simulator.measure().vehicle_state())
         wrench = self.simulator.applied_wrench
         applied = wrench_to_msg(stamp, BODY_FRAME, wrench[:3], wrench[3:])
         clock = None
         if self._clock_pub is not None:
             clock = ClockMsg()
             clock.clock.sec, clock.clock.nanosec = divmod(stamp, 1_000_000_000)
-        self._outputs = (clock, self._rotor_state(stamp), applied, odom)
-
-    def _rotor_state(self, stamp: int) -> JointState:
-        msg = JointState()
-        set_stamp(msg.header, stamp)
-        msg.header.frame_id = BODY_FRAME
-        rotors = self.simulator.rotor_speeds
-        msg.name = [f"rotor_{i + 1}" for i in range(rotors.size)]
-        if self.airframe.rotor_kind == "variable_pitch":
-            msg.position = [float(v) for v in rotors]
-            msg.velocity = [float(self.airframe.fixed_speed)] * rotors.size
-        else:
-            msg.velocity = [float(v) for v in rotors]
-        return msg
+        self._outputs = (clock, rotor_state_to_msg(stamp, self.airframe, self.simulator.rotor_speeds), applied, odom)
 
     def _publish_outputs(self) -> None:
         """Clock first (sim-time nodes see the new time), odometry last (it triggers the chain)."""

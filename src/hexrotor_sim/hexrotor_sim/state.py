@@ -1,6 +1,6 @@
-"""Vehicle state of the simulator and the quaternion helpers it needs (no rclpy).
+"""The simulator's true state of the vehicle: rigid body plus the actual rotor states (no rclpy).
 
-Conventions (docs/DESIGN.md): world = ROS ENU (z up); body = the paper's body
+Conventions (docs/architecture.md): world = ROS ENU (z up); body = the paper's body
 axes (base_link); quaternion x, y, z, w (scipy order), body -> world; body rate
 in body axes. Flat vector layout (:meth:`SimulatorState.to_vector`):
 ``[position(3), velocity(3), attitude(4), body_rate(3), rotor(m)]``.
@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from hexrotor_control.model.geometry import level_attitude, reference_plane_normal
+from hexrotor_control.model.state import VehicleState
 
 POSITION = slice(0, 3)
 VELOCITY = slice(3, 6)
@@ -57,24 +57,7 @@ class SimulatorState:
     def copy(self) -> "SimulatorState":
         return SimulatorState.from_vector(self.to_vector())
 
-    @property
-    def rotation_matrix(self) -> np.ndarray:
-        """R mapping body vectors to world (ENU) vectors."""
-        return quaternion_to_matrix(self.attitude)
-
-
-def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a quaternion x, y, z, w (normalised here)."""
-    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array(
-        [
-            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
-            [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
-            [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
-        ]
-    )
-
-
-def level_quaternion(axes: np.ndarray, yaw: float = 0.0) -> np.ndarray:
-    """Level attitude (reference plane normal up, then ``yaw`` about world up): frames.level_attitude."""
-    return level_attitude(yaw, reference_plane_normal(np.asarray(axes, dtype=float)))
+    def vehicle_state(self) -> VehicleState:
+        """What odometry carries of it (the control side's state: ``body_rate`` is ``angular_velocity``)."""
+        return VehicleState(position=self.position, velocity=self.velocity, attitude=self.attitude,
+                            angular_velocity=self.body_rate)

@@ -186,7 +186,7 @@ def test_level_attitude_default_is_reference_plane_up(airframe):
     q = sim.state.attitude
     expected = level_quaternion_scipy()
     assert min(np.linalg.norm(q - expected), np.linalg.norm(q + expected)) < 1e-12
-    np.testing.assert_allclose(sim.state.rotation_matrix @ (np.ones(3) / math.sqrt(3.0)), [0, 0, 1], atol=1e-12)
+    np.testing.assert_allclose(Rotation.from_quat(sim.state.attitude).as_matrix() @ (np.ones(3) / math.sqrt(3.0)), [0, 0, 1], atol=1e-12)
     yawed = Simulator(airframe, SimulationConfig(initial_yaw=0.7)).state.attitude
     np.testing.assert_allclose(abs(yawed @ level_quaternion_scipy(0.7)), 1.0, atol=1e-12)
 
@@ -300,7 +300,7 @@ def test_advance_uses_equal_substeps_no_longer_than_dt(airframe):
 def kinetic_energy_and_world_momentum(airframe: Airframe, state: SimulatorState) -> tuple[float, np.ndarray]:
     rate = state.body_rate
     body_momentum = airframe.inertia @ rate + rotor_angular_momentum(airframe, state.rotor)
-    return 0.5 * rate @ airframe.inertia @ rate, state.rotation_matrix @ body_momentum
+    return 0.5 * rate @ airframe.inertia @ rate, Rotation.from_quat(state.attitude).as_matrix() @ body_momentum
 
 
 def test_torque_free_body_conserves_energy_and_angular_momentum(airframe):
@@ -394,7 +394,7 @@ def test_external_force_and_applied_wrench(airframe):
     sim = Simulator(body, config, make_state(body, z=10.0))
     sim.advance(np.zeros(6), 1.0)
     np.testing.assert_allclose(sim.state.position, [0, 0, 10.0], atol=1e-9)  # the extra force carries the weight
-    world = sim.state.rotation_matrix @ sim.applied_wrench[:3]
+    world = Rotation.from_quat(sim.state.attitude).as_matrix() @ sim.applied_wrench[:3]
     np.testing.assert_allclose(world, [0, 0, body.weight], atol=1e-9)
 
 
@@ -439,7 +439,7 @@ def test_odometry_noise_is_seeded_and_leaves_the_true_state_alone(airframe):
     np.testing.assert_array_equal(a.state.to_vector(), true.to_vector())
     positions = np.array([m.position for m in measured_a])
     np.testing.assert_allclose(positions.std(axis=0), 0.1, rtol=0.1)
-    angles = [attitude_error(m.attitude, true.rotation_matrix) for m in measured_a]
+    angles = [attitude_error(m.attitude, Rotation.from_quat(true.attitude).as_matrix()) for m in measured_a]
     assert np.sqrt(np.mean(np.square(angles))) == pytest.approx(0.01 * math.sqrt(3.0), rel=0.1)
     assert all(abs(np.linalg.norm(m.attitude) - 1.0) < 1e-12 for m in measured_a)
     other = Simulator(airframe, SimulationConfig(noise=dataclasses.replace(noise, seed=12))).measure()

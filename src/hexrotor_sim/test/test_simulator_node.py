@@ -15,6 +15,7 @@ import time
 from typing import Any, Callable
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 import pytest
 
 from conftest import NodeRig
@@ -44,7 +45,7 @@ from hexrotor_sim.sim_config import (  # noqa: E402
     run_config_from_params,
 )
 from hexrotor_sim.simulator_node import SimulatorNode, rotor_command_from_msg  # noqa: E402
-from hexrotor_sim.state import level_quaternion  # noqa: E402
+from hexrotor_control.model.geometry import level_attitude  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rcl_interfaces.msg import Log  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
@@ -202,13 +203,13 @@ def test_shipped_simulation_yaml_holds_the_run_defaults() -> None:
 def test_hover_start_state_holds_still_in_the_air(airframe) -> None:
     config = SimulationConfig(initial_position=(1.0, -2.0, 3.0), initial_yaw=0.7)
     start = hover_start_state(airframe, config)
-    np.testing.assert_allclose(start.attitude, level_quaternion(airframe.axes, 0.7))
+    np.testing.assert_allclose(start.attitude, level_attitude(0.7, airframe))
     sim = Simulator(airframe, config, start)
     sim.advance(start.rotor, 2.0)
     np.testing.assert_allclose(sim.state.position, [1.0, -2.0, 3.0], atol=1e-6)
     np.testing.assert_allclose(sim.applied_wrench[3:], 0.0, atol=1e-6)
     # the force carries the weight: R f_b = m g e_z (eq. 52 at rest, ENU)
-    np.testing.assert_allclose(sim.state.rotation_matrix @ sim.applied_wrench[:3],
+    np.testing.assert_allclose(Rotation.from_quat(sim.state.attitude).apply(sim.applied_wrench[:3]),
                                [0.0, 0.0, airframe.mass * airframe.gravity], atol=1e-6)
     free_fall = Simulator(airframe, config)  # not hovering: safe command, it drops
     free_fall.advance(free_fall.rotor_speeds, 0.5)
@@ -216,10 +217,10 @@ def test_hover_start_state_holds_still_in_the_air(airframe) -> None:
 
 
 def test_level_hover_commands() -> None:
-    np.testing.assert_allclose(level_hover_commands(AIRFRAME, level_quaternion(AIRFRAME.axes)), HOVER, atol=1e-3)
+    np.testing.assert_allclose(level_hover_commands(AIRFRAME, level_attitude(0.0, AIRFRAME)), HOVER, atol=1e-3)
     weak = dataclasses.replace(AIRFRAME, command_max=np.full(6, 100.0))
     with pytest.raises(ValueError, match="cannot hover"):
-        level_hover_commands(weak, level_quaternion(AIRFRAME.axes))
+        level_hover_commands(weak, level_attitude(0.0, AIRFRAME))
 
 
 # ----------------------------------------------------------------------------- realtime
@@ -289,7 +290,7 @@ def test_variable_pitch_rotor_state_and_mode(rig: Rig) -> None:
     rig.rotor_cmd.publish(rotor_cmd(0, [500.0] * 6, RotorCommand.MODE_ROTOR_SPEED))  # wrong mode for this airframe
     rig.spin_until(lambda: node.rejected_commands == 1 and len(rig.rotor_state) >= 5, what="rejection + rotor_state")
     joint = rig.rotor_state[-1]
-    hover_pitch = level_hover_commands(VARIABLE_PITCH, level_quaternion(VARIABLE_PITCH.axes))
+    hover_pitch = level_hover_commands(VARIABLE_PITCH, level_attitude(0.0, VARIABLE_PITCH))
     np.testing.assert_allclose(joint.position, hover_pitch, atol=1e-9)
     assert list(joint.velocity) == [VARIABLE_PITCH.fixed_speed] * 6
     np.testing.assert_allclose(position(rig.odom[-1])[2], 1.0, atol=1e-6)  # still hovering: command kept

@@ -9,12 +9,14 @@ from hexrotor_control.allocation.allocator import (
     AllocationResult,
     Allocator,
 )
+from hexrotor_control.allocation.demand import hover_allocation
 from hexrotor_control.model.airframe import Airframe
 from hexrotor_control.model.effectiveness import effectiveness_matrix, reaction_matrix
 from hexrotor_control.model.geometry import (
     characteristic_force_axes,
     disk_plane_angle,
     force_axes_angle,
+    level_attitude,
     reference_plane_normal,
     rotor_pairs,
     torque_axes_angle,
@@ -66,7 +68,7 @@ def airframe_report(airframe: Airframe, path: Path | None = None, *, samples: in
         normal = reference_plane_normal(axes)
     except ValueError:
         normal = None
-    hover = allocator.allocate(np.r_[airframe.weight * normal, np.zeros(3)]) if normal is not None else None
+    hover = hover_allocation(airframe, level_attitude(0.0, airframe), allocator) if normal is not None else None
     report: dict[str, Any] = {
         "name": airframe.name,
         "airframe_file": str(path) if path else None,

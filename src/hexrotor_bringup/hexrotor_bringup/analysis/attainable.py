@@ -5,7 +5,7 @@ can hover, within its command limits (effectiveness eq. 26 / 39).
   torque (zero by default): a linear program over u = v^2 for fixed pitch (scipy linprog),
   a bisection on the exact allocation for variable pitch (eq. 26 is not linear in theta).
 - :func:`max_force_world` - the same for world (ENU) directions at the level attitude
-  (reference-plane normal n_xyz up, ``frames.level_attitude``), by default on top of the
+  (reference-plane normal n_xyz up, ``geometry.level_attitude``), by default on top of the
   hover force (the manoeuvring margin while holding the weight).
 - :func:`hover_feasible_fraction` - the share of attitudes, uniform over SO(3), at which
   hover (rotor force = weight along the body "up" R^T e_z, zero torque) is within limits.
@@ -21,11 +21,11 @@ from hexrotor_control.allocation.model import (
     RotorSet,
 )
 from hexrotor_control.model.airframe import Airframe
+from hexrotor_control.model.frames import UP_ENU
 from hexrotor_control.model.geometry import level_attitude
 from scipy.optimize import linprog
 from scipy.spatial.transform import Rotation
 
-UP_ENU = np.array([0.0, 0.0, 1.0])
 HOVER_SAMPLES = 2000
 HOVER_SEED = 0
 
@@ -103,11 +103,6 @@ def _max_force_bisection(
     return low
 
 
-def level_rotation(airframe: Airframe, yaw: float = 0.0) -> Rotation:
-    """Body -> world (ENU) at the level attitude: n_xyz points up (``frames.level_attitude``)."""
-    return Rotation.from_quat(level_attitude(yaw, airframe))
-
-
 def max_force_world(
     airframe: Airframe,
     directions: np.ndarray,
@@ -119,7 +114,7 @@ def max_force_world(
     """Per world direction d (rows, ENU) at the level attitude, zero torque: the largest s with
     rotor force ``W e_z + s d`` (``hover``: the margin on top of holding the weight) or ``s d``."""
     model = EffectivenessModel(airframe)
-    to_body = level_rotation(airframe, yaw).inv()
+    to_body = Rotation.from_quat(level_attitude(yaw, airframe)).inv()
     body = to_body.apply(np.atleast_2d(np.asarray(directions, dtype=float)))
     base = airframe.weight * to_body.apply(UP_ENU) if hover else np.zeros(3)
     return np.array([max_force(airframe, d, base_force=base, failed=failed, model=model) for d in body])

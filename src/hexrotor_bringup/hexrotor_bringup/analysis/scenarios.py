@@ -1,7 +1,7 @@
 """The paper's simulated maneuvers (Sec. VIII.B and VIII.C) and how their results are measured.
 
 Shared by the tests, the closed-loop harness and `make demo`, so every place flies and scores
-the same maneuver. Start: level hover (reference plane horizontal, DESIGN.md) at START.
+the same maneuver. Start: level hover (reference plane horizontal, docs/architecture.md) at START.
 """
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from hexrotor_control.model.airframe import Airframe
-from hexrotor_control.model.geometry import level_attitude, reference_plane_normal
+from hexrotor_control.model.geometry import level_attitude
 from scipy.spatial.transform import Rotation
 
 from hexrotor_bringup.analysis import metrics
@@ -20,13 +20,9 @@ TRANSLATION_STEP = np.array([1.0, -1.7, 0.0])  # m: Sec. VIII.B, 1 m in X, -1.7 
 ATTITUDE_STEP = Rotation.from_euler("XYZ", [np.pi / 8, 0.0, np.pi / 4])
 
 
-def level(airframe: Airframe, yaw: float = 0.0) -> np.ndarray:
-    return level_attitude(yaw, reference_plane_normal(airframe))
-
-
 def attitude_step_target(airframe: Airframe) -> np.ndarray:
     """q_d = q_level o Rx(pi/8) Ry(0) Rz(pi/4) (body-axis rotations in turn)."""
-    return (Rotation.from_quat(level(airframe)) * ATTITUDE_STEP).as_quat()
+    return (Rotation.from_quat(level_attitude(0.0, airframe)) * ATTITUDE_STEP).as_quat()
 
 
 @dataclass(frozen=True)

@@ -7,19 +7,11 @@ from typing import Iterable
 import numpy as np
 
 from hexrotor_control.model.airframe import Airframe
-from hexrotor_control.model.effectiveness import (
-    constant_wrench,
-    effectiveness_matrix,
-    reaction_matrix,
-)
+from hexrotor_control.model.effectiveness import ForwardModel
 from hexrotor_control.model.geometry import rotor_pairs
 
 COMMAND_TOL = 1e-9  # relative to the command range: "within limits"
-
-
 SATURATION_TOL = 1e-6  # relative to the command range: "at a limit"
-
-
 WRENCH_TOL = 1e-6  # N or N m (+1e-9 relative): "wrench reproduced"
 
 
@@ -36,15 +28,12 @@ class RotorSet:
     safe_variable: np.ndarray  # (m,) allocation variable of the safe command (used for failed)
 
 
-class EffectivenessModel:
-    """Effectiveness source: B, B_r, w_0 and limits of an airframe (eq. 26 / 39), precomputed."""
+class EffectivenessModel(ForwardModel):
+    """Effectiveness source: the forward model (eq. 26 / 39) with the command limits of an airframe."""
 
     def __init__(self, airframe: Airframe) -> None:
+        super().__init__(airframe)
         self.airframe = airframe
-        self.variable_pitch = airframe.rotor_kind == "variable_pitch"
-        self.matrix = effectiveness_matrix(airframe)  # eq. 39 (or the linear part of eq. 26)
-        self.reaction = reaction_matrix(airframe)  # theta^2 part of eq. 26
-        self.offset = constant_wrench(airframe)  # k0 part of eq. 23
         if self.variable_pitch:
             self.lower, self.upper = airframe.command_min.copy(), airframe.command_max.copy()
         else:  # u = v^2 (eq. 35), v >= 0
@@ -56,28 +45,12 @@ class EffectivenessModel:
     def rotor_count(self) -> int:
         return self.airframe.rotor_count
 
-    def to_variable(self, commands: np.ndarray) -> np.ndarray:
-        """Commands -> allocation variable (v^2, eq. 35, or theta)."""
-        return commands if self.variable_pitch else commands**2
-
     def to_commands(self, variable: np.ndarray, rotors: np.ndarray | None = None) -> np.ndarray:
         """Allocation variable of ``rotors`` (default all) -> commands within limits (eq. 43: sqrt)."""
         index = slice(None) if rotors is None else rotors
         variable = np.clip(variable, self.lower[index], self.upper[index])
         commands = variable if self.variable_pitch else np.sqrt(variable)
         return np.clip(commands, self.airframe.command_min[index], self.airframe.command_max[index])
-
-    def wrench(self, commands: np.ndarray) -> np.ndarray:
-        """Forward model (eq. 26 / 39) with the precomputed matrices: equals ``body_wrench``."""
-        if self.variable_pitch:
-            return self.matrix @ commands + self.reaction @ commands**2 + self.offset  # eq. 26
-        return self.matrix @ (commands * np.abs(commands))  # eq. 39
-
-    def jacobian(self, commands: np.ndarray) -> np.ndarray:
-        """d wrench / d variable at ``commands``: B (fixed pitch) or B + 2 B_r diag(theta)."""
-        if not self.variable_pitch:
-            return self.matrix
-        return self.matrix + 2.0 * self.reaction * commands[None, :]
 
     def rotor_set(self, failed: Iterable[int] = ()) -> RotorSet:
         key = frozenset(int(i) for i in failed)
@@ -100,7 +73,7 @@ class EffectivenessModel:
             upper=upper,
             scale=np.maximum(np.abs(lower), np.abs(upper)),
             pseudo_inverse=np.linalg.pinv(self.matrix[:, active]),
-            safe_variable=self.to_variable(self.airframe.safe_command.astype(float)),
+            safe_variable=self.variable(self.airframe.safe_command.astype(float)),
         )
         self._rotor_sets[key] = rotor_set
         return rotor_set

@@ -1,18 +1,12 @@
-"""The allocator node's logic without rclpy: settings, stamp pairing, watchdog, status text.
+"""Stamp pairing for the allocator: which world force, body torque and attitude belong together.
 
-The node (``allocator_node.py``) only converts messages and calls these:
+The controllers stamp ``force_cmd`` and ``torque_cmd`` with the stamp of the odometry sample they
+answer; :class:`WrenchPairing` holds the latest of each and the recent odometry attitudes by stamp,
+and hands out one :class:`PairedDemand` per answered stamp. Pairing only: rotating the world force
+into body axes (eq. 43) is :func:`hexrotor_control.allocation.demand.body_wrench_demand`, and the
+arrival-time watchdog is :class:`hexrotor_control.control.watchdog.ArrivalWatchdog`.
 
-- :func:`settings_from_params` validates the node's parameters (start-up and live changes)
-  and names the bad one.
-- :class:`WrenchPairing` pairs the world force command and the body torque command by their
-  stamp (the controllers stamp both with the odometry sample they answer), rotates the force
-  into body axes with the attitude of that odometry sample (eq. 43: R^T f0) and tracks the
-  steady-clock arrival of every input for the watchdog.
-- :func:`up_direction` gives the weight-holding direction for the prioritized allocator.
-- :func:`infeasibility_reason` says which priority level was traded when the wrench is not met.
-
-Units: N, N m, s (steady-clock arrival times), ns (message stamps). Quaternions x, y, z, w,
-body -> world (ENU).
+Units: N, N m, ns (message stamps). Quaternions x, y, z, w, body -> world (ENU).
 """
 from __future__ import annotations
 
@@ -21,12 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hexrotor_control.model.frames import world_to_body
-
 ODOMETRY_HISTORY = 64  # odometry attitudes kept by stamp for pairing (160 ms at 400 Hz)
-
-
-# --------------------------------------------------------------------------- pairing
 
 
 @dataclass(frozen=True)
@@ -35,15 +24,9 @@ class PairedDemand:
 
     stamp_ns: int
     world_force: np.ndarray  # (3,) N, world (ENU)
-    body_force: np.ndarray  # (3,) N, body axes: R(q)^T world_force (eq. 43)
     torque: np.ndarray  # (3,) N m, body axes
-    attitude: np.ndarray  # (4,) x, y, z, w used for the rotation
+    attitude: np.ndarray  # (4,) x, y, z, w of the odometry the force is to be rotated with
     attitude_stamp_ns: int  # stamp of that odometry (== stamp_ns unless it was not held)
-
-    @property
-    def wrench(self) -> np.ndarray:
-        """Body wrench [fx, fy, fz, tx, ty, tz] for :meth:`Allocator.allocate`."""
-        return np.concatenate([self.body_force, self.torque])
 
     @property
     def matched_odometry(self) -> bool:
@@ -51,20 +34,19 @@ class PairedDemand:
 
 
 @dataclass(frozen=True)
-class _Sample:
+class _Stamped:
     stamp_ns: int
     value: np.ndarray
-    arrival: float  # steady clock, s
 
 
 class WrenchPairing:
-    """Latest force/torque commands, recent odometry attitudes by stamp, arrival times.
+    """Latest force/torque commands and recent odometry attitudes by stamp.
 
     A demand is ready when the latest force and the latest torque carry the same stamp s, s is
-    newer than the last demand taken, and the odometry of stamp s has arrived: the force is
-    rotated with that sample's attitude (the controllers' commands can overtake the odometry
-    on its way to the allocator; waiting for it keeps lockstep runs bit-for-bit repeatable). If
-    a newer odometry arrived instead (sample s lost), the latest odometry is used.
+    newer than the last demand taken, and the odometry of stamp s has arrived: the force is to be
+    rotated with that sample's attitude (the controllers' commands can overtake the odometry on
+    its way to the allocator; waiting for it keeps lockstep runs bit-for-bit repeatable). If a
+    newer odometry arrived instead (sample s lost), the latest odometry is used.
     """
 
     def __init__(self, history: int = ODOMETRY_HISTORY) -> None:
@@ -72,13 +54,13 @@ class WrenchPairing:
             raise ValueError("history: must keep at least one odometry sample")
         self._history = history
         self._attitudes: OrderedDict[int, np.ndarray] = OrderedDict()
-        self._odometry: _Sample | None = None  # latest by arrival
-        self._force: _Sample | None = None
-        self._torque: _Sample | None = None
+        self._odometry: _Stamped | None = None  # latest by arrival
+        self._force: _Stamped | None = None
+        self._torque: _Stamped | None = None
         self._last_taken: int | None = None
 
     # inputs (already validated: finite, unit quaternion)
-    def add_odometry(self, stamp_ns: int, attitude: np.ndarray, arrival: float) -> bool:
+    def add_odometry(self, stamp_ns: int, attitude: np.ndarray) -> bool:
         """Hold the attitude of this stamp. Returns True when the stamp went back in time (a
         restarted simulation or clock): the history and the last taken stamp are then reset."""
         went_back = self._odometry is not None and stamp_ns < self._odometry.stamp_ns
@@ -90,14 +72,14 @@ class WrenchPairing:
         self._attitudes[stamp_ns] = attitude
         while len(self._attitudes) > self._history:
             self._attitudes.popitem(last=False)
-        self._odometry = _Sample(stamp_ns, attitude, arrival)
+        self._odometry = _Stamped(stamp_ns, attitude)
         return went_back
 
-    def add_force(self, stamp_ns: int, force: np.ndarray, arrival: float) -> None:
-        self._force = _Sample(stamp_ns, np.array(force, dtype=float), arrival)
+    def add_force(self, stamp_ns: int, force: np.ndarray) -> None:
+        self._force = _Stamped(stamp_ns, np.array(force, dtype=float))
 
-    def add_torque(self, stamp_ns: int, torque: np.ndarray, arrival: float) -> None:
-        self._torque = _Sample(stamp_ns, np.array(torque, dtype=float), arrival)
+    def add_torque(self, stamp_ns: int, torque: np.ndarray) -> None:
+        self._torque = _Stamped(stamp_ns, np.array(torque, dtype=float))
 
     # queries
     @property
@@ -131,32 +113,9 @@ class WrenchPairing:
                 return None  # odometry s is still on its way
             attitude, attitude_stamp = odometry.value, odometry.stamp_ns
         self._last_taken = stamp
-        return PairedDemand(
-            stamp_ns=stamp,
-            world_force=force.value,
-            body_force=world_to_body(attitude, force.value),
-            torque=torque.value,
-            attitude=attitude,
-            attitude_stamp_ns=attitude_stamp,
-        )
+        return PairedDemand(stamp_ns=stamp, world_force=force.value, torque=torque.value,
+                            attitude=attitude, attitude_stamp_ns=attitude_stamp)
 
     def restart(self) -> None:
         """Forget the last taken stamp (after a failsafe: a restarted source may reuse stamps)."""
         self._last_taken = None
-
-    def stale_reason(self, now: float, odom_timeout: float, wrench_timeout: float) -> str:
-        """Why the inputs cannot be trusted at steady time ``now`` ('' when all are fresh)."""
-        reasons = []
-        for name, sample, timeout in (("odometry", self._odometry, odom_timeout),
-                                      ("force_cmd", self._force, wrench_timeout),
-                                      ("torque_cmd", self._torque, wrench_timeout)):
-            if sample is None:
-                reasons.append(f"{name} never received")
-            elif now - sample.arrival > timeout:
-                reasons.append(f"{name} stale {now - sample.arrival:.2f} s > {timeout:g} s")
-        return "; ".join(reasons)
-
-
-# ------------------------------------------------------------------------ status text
-
-

@@ -18,7 +18,6 @@ _RULES: dict[str, tuple[float, bool, bool, str]] = {
     "integral_limit": (0.0, False, False, "number"),
     "rate_gain": (0.0, True, True, "number"),  # d > 0: eq. 58 divides by it
     "attitude_gain": (0.0, False, True, "number"),
-    "slew.enabled": (0.0, False, False, "bool"),
     "slew.max_rate": (0.0, True, False, "number"),
     "slew.max_acceleration": (0.0, True, False, "number"),
 }

@@ -161,15 +161,13 @@ class AttitudeShaper:
 
     def __init__(self, mode: str = "slew", limits: SlewLimits | None = None) -> None:
         self.mode = check_parameter("reference.mode", mode)
-        self._limits = SlewLimits(enabled=True, max_rate=(limits or SlewLimits()).max_rate,
-                                  max_acceleration=(limits or SlewLimits()).max_acceleration)
+        self._limits = limits or SlewLimits()
         self._slew = AttitudeSlew(self._limits)
         self._started = False
         self._last_t: float | None = None
         self._last_trajectory: AttitudeReference | None = None
 
     def configure(self, mode: str, limits: SlewLimits) -> None:
-        limits = SlewLimits(enabled=True, max_rate=limits.max_rate, max_acceleration=limits.max_acceleration)
         if mode != self.mode:
             self.mode = mode
             self.restart()  # a new slew starts from the measured state

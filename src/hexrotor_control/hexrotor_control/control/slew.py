@@ -43,9 +43,9 @@ _EPS = 1e-12
 
 @dataclass(frozen=True)
 class SlewLimits:
-    """Slew on/off and its limits (defaults keep the Sec. VIII.C maneuver gentle)."""
+    """The slew's limits (defaults keep the Sec. VIII.C maneuver gentle); ``reference.mode`` of the
+    attitude controller decides whether a slew is flown at all."""
 
-    enabled: bool = True
     max_rate: float = 0.5  # rad/s
     max_acceleration: float = 0.5  # rad/s^2
 
@@ -54,7 +54,7 @@ def slew_limits_from_params(params: Mapping[str, Any], base: SlewLimits | None =
     """SlewLimits from flattened ``attitude_controller`` parameters (``slew.*``); missing keys keep ``base``."""
     base = base or SlewLimits()
     values = {}
-    for key, attr in (("slew.enabled", "enabled"), ("slew.max_rate", "max_rate"), ("slew.max_acceleration", "max_acceleration")):
+    for key, attr in (("slew.max_rate", "max_rate"), ("slew.max_acceleration", "max_acceleration")):
         values[attr] = validate_gain(key, params[key]) if key in params else getattr(base, attr)
     return SlewLimits(**values)
 
@@ -171,8 +171,7 @@ class AttitudeSlew:
     A new target mid-slew re-plans from the reference state at that instant
     (continuous attitude and rate). Before any :meth:`reset`, the first target is
     taken as the current reference (no slew): call :meth:`reset` with the measured
-    attitude when the controller starts. With ``limits.enabled`` false the target is
-    returned directly with zero rates.
+    attitude when the controller starts.
     """
 
     def __init__(self, limits: SlewLimits | None = None) -> None:
@@ -263,6 +262,4 @@ class AttitudeSlew:
         """(q_d, w_d, w'_d) at ``t`` (body axes), for :class:`~hexrotor_control.control.laws.AttitudeController`."""
         if self._target is None:
             raise RuntimeError("AttitudeSlew: no target yet (call reset() or set_target() first)")
-        if not self._limits.enabled:
-            return AttitudeReference(attitude=self._target.copy())
         return self._sample_plan(float(t))

@@ -1,25 +1,51 @@
-"""Staleness of input streams by arrival time on a steady clock."""
+"""Staleness of input streams by arrival time on the steady clock (``time.monotonic``, s).
+
+The one watchdog of the nodes: the controllers watch ``odometry``; the allocator watches
+``odometry``, ``force_cmd`` and ``torque_cmd``. A stream is stale when its last arrival is older
+than its timeout; a stream never received is reported by :meth:`ArrivalWatchdog.stale_reason`
+(the allocator's failsafe counts it) but is not a *transition* for :meth:`ArrivalWatchdog.check`
+(a controller that has seen no odometry simply has nothing to answer).
+"""
 from __future__ import annotations
 
+import time
+from typing import Mapping
 
-# ---------------------------------------------------------------- staleness (no rclpy)
+
+def steady_now() -> float:
+    """The steady clock every watchdog reads, s (CLOCK_MONOTONIC, like rclpy's STEADY_TIME)."""
+    return time.monotonic()
+
+
 class ArrivalWatchdog:
-    """Odometry staleness by arrival time (steady clock, seconds). Not stale before the first one."""
+    """Arrival times of named streams, each with a timeout (s)."""
 
-    def __init__(self, timeout: float) -> None:
-        self.timeout = float(timeout)
-        self._last: float | None = None
-        self.stale = False
+    def __init__(self, timeouts: Mapping[str, float]) -> None:
+        self.timeouts = {name: float(timeout) for name, timeout in timeouts.items()}
+        self._arrivals: dict[str, float] = {}
+        self._stale: set[str] = set()  # streams reported stale by check() and not fed since
 
-    def feed(self, now: float) -> bool:
-        """A good odometry arrived; True if this ends a stale period."""
-        self._last = now
-        resumed, self.stale = self.stale, False
+    def feed(self, stream: str, now: float) -> bool:
+        """``stream`` arrived at ``now``; True if this ends a stale period reported by :meth:`check`."""
+        self._arrivals[stream] = now
+        resumed = stream in self._stale
+        self._stale.discard(stream)
         return resumed
 
-    def check(self, now: float) -> bool:
-        """True exactly once, when the last arrival becomes older than the timeout."""
-        if self.stale or self._last is None or now - self._last <= self.timeout:
-            return False
-        self.stale = True
-        return True
+    def check(self, now: float) -> list[str]:
+        """Streams that became stale since the last call (each reported once per stale period)."""
+        newly = [name for name, timeout in self.timeouts.items()
+                 if name in self._arrivals and name not in self._stale and now - self._arrivals[name] > timeout]
+        self._stale.update(newly)
+        return newly
+
+    def stale_reason(self, now: float) -> str:
+        """Why the inputs cannot be trusted at ``now`` ('' when every stream is fresh)."""
+        reasons = []
+        for name, timeout in self.timeouts.items():
+            arrival = self._arrivals.get(name)
+            if arrival is None:
+                reasons.append(f"{name} never received")
+            elif now - arrival > timeout:
+                reasons.append(f"{name} stale {now - arrival:.2f} s > {timeout:g} s")
+        return "; ".join(reasons)

@@ -53,26 +53,52 @@ def constant_wrench(airframe: Airframe) -> np.ndarray:
     return wrench
 
 
-def allocation_variable(airframe: Airframe, commands: np.ndarray) -> np.ndarray:
-    """The variable B acts on: v^2 (fixed pitch, eq. 35) or theta itself (eq. 16)."""
-    commands = np.asarray(commands, dtype=float)
-    if airframe.rotor_kind == "fixed_pitch":
-        return commands * np.abs(commands)
-    return commands
+class ForwardModel:
+    """Rotor commands -> body wrench (eq. 26 / 39) with B, B_r and w_0 precomputed.
+
+    The one forward model: the allocator (achieved wrench, feasibility), the simulator (the
+    wrench of the actual rotor state) and the tools all evaluate it. A fixed-pitch command is a
+    rotor speed v and acts through v |v| (eq. 35: thrust k1 v^2 along n_i for v >= 0; a negative
+    speed, which no allocation produces, would reverse it).
+    """
+
+    def __init__(self, airframe: Airframe) -> None:
+        self.variable_pitch = airframe.rotor_kind == "variable_pitch"
+        self.thrust_coefficient = float(airframe.thrust_coefficient)
+        self.matrix = effectiveness_matrix(airframe)  # eq. 39 (or the linear part of eq. 26)
+        self.reaction = reaction_matrix(airframe)  # theta^2 part of eq. 26
+        self.offset = constant_wrench(airframe)  # k0 part of eq. 23
+
+    def variable(self, commands: np.ndarray) -> np.ndarray:
+        """The variable B acts on: v |v| (fixed pitch, eq. 35) or theta itself (eq. 16)."""
+        commands = np.asarray(commands, dtype=float)
+        return commands if self.variable_pitch else commands * np.abs(commands)
+
+    def wrench(self, commands: np.ndarray) -> np.ndarray:
+        """Body wrench [f, t] of rotor commands (rad/s, or rad for variable pitch)."""
+        if self.variable_pitch:
+            return self.matrix @ commands + self.reaction @ (commands * commands) + self.offset  # eq. 26
+        return self.matrix @ (commands * np.abs(commands))  # eq. 39
+
+    def jacobian(self, commands: np.ndarray) -> np.ndarray:
+        """d wrench / d variable at ``commands``: B (fixed pitch) or B + 2 B_r diag(theta)."""
+        if not self.variable_pitch:
+            return self.matrix
+        return self.matrix + 2.0 * self.reaction * commands[None, :]
+
+    def thrusts(self, commands: np.ndarray) -> np.ndarray:
+        """Per-rotor thrust f_i along n_i, N (eq. 16 or 35)."""
+        return self.thrust_coefficient * self.variable(commands)
 
 
 def rotor_thrusts(airframe: Airframe, commands: np.ndarray) -> np.ndarray:
-    """Per-rotor thrust f_i along n_i, N (eq. 16 or 35)."""
-    return airframe.thrust_coefficient * allocation_variable(airframe, commands)
+    """Per-rotor thrust f_i along n_i, N (eq. 16 or 35): :meth:`ForwardModel.thrusts`."""
+    return ForwardModel(airframe).thrusts(commands)
 
 
 def body_wrench(airframe: Airframe, commands: np.ndarray) -> np.ndarray:
-    """Body wrench produced by rotor commands (rad/s or rad), eq. 26 / 39."""
-    commands = np.asarray(commands, dtype=float)
-    wrench = effectiveness_matrix(airframe) @ allocation_variable(airframe, commands)
-    if airframe.rotor_kind == "variable_pitch":
-        wrench = wrench + reaction_matrix(airframe) @ commands**2 + constant_wrench(airframe)
-    return wrench
+    """Body wrench produced by rotor commands (rad/s or rad), eq. 26 / 39: :meth:`ForwardModel.wrench`."""
+    return ForwardModel(airframe).wrench(np.asarray(commands, dtype=float))
 
 
 def rotor_angular_momentum(airframe: Airframe, rotor_speeds: np.ndarray) -> np.ndarray:

@@ -1,7 +1,8 @@
 """allocator node: force_cmd (world) + torque_cmd (body) -> rotor_cmd + allocation/status.
 
-Thin: parameters, message conversions, calls into the core (``allocator_core`` for pairing,
-watchdog and status text; ``allocation.Allocator`` for the solve), publishing.
+Thin: parameters, message conversions (``nodes.convert``), calls into the core (``allocation``
+for pairing, the eq. 43 demand, the solve and the status text; ``control.watchdog`` for the
+arrival watchdog), publishing.
 
 Pairing: the controllers stamp force_cmd and torque_cmd with the odometry stamp they answer.
 When the latest force and the latest torque carry the same stamp s, newer than the last one
@@ -16,8 +17,6 @@ once each way. Bad input is rejected with a rate-limited warning; the last good 
 """
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
@@ -28,7 +27,7 @@ from hexrotor_control.allocation.allocator import (
     AllocationResult,
     Allocator,
 )
-from hexrotor_control.allocation.demand import up_direction
+from hexrotor_control.allocation.demand import body_wrench_demand, up_direction
 from hexrotor_control.allocation.pairing import (
     PairedDemand,
     WrenchPairing,
@@ -41,6 +40,7 @@ from hexrotor_control.allocation.status import (
     at_limits,
     infeasibility_reason,
 )
+from hexrotor_control.control.watchdog import ArrivalWatchdog, steady_now
 from hexrotor_control.nodes.common import (
     STATUS_QOS,
     STREAM_QOS,
@@ -51,10 +51,11 @@ from hexrotor_control.nodes.common import (
     set_parameters_result,
 )
 from hexrotor_control.nodes.convert import (
+    COMMAND_MODES,
     InvalidMessage,
-    fill_vector,
+    allocation_status_to_msg,
     odom_from_msg,
-    set_stamp,
+    rotor_command_to_msg,
     wrench_from_msg,
 )
 from hexrotor_msgs.msg import AllocationStatus, RotorCommand
@@ -71,10 +72,10 @@ class AllocatorNode(Node):
         self._params = declare_from_defaults(self, config_defaults("allocator.yaml", "allocator"))
         self.settings: AllocatorSettings = settings_from_params(self._params, self.airframe.rotor_count)
         self._allocator = Allocator(self.airframe)
-        self._mode = (RotorCommand.MODE_COLLECTIVE_PITCH if self.airframe.rotor_kind == "variable_pitch"
-                      else RotorCommand.MODE_ROTOR_SPEED)
+        self._mode = COMMAND_MODES[self.airframe.rotor_kind]
         self._safe = self.airframe.safe_command.astype(float)
         self.pairing = WrenchPairing()
+        self.arrivals = ArrivalWatchdog(self._timeouts(self.settings))
         self._failsafe_reason = ""  # why the output is the safe command ("" = it is not)
         self._in_failsafe = False
 
@@ -96,44 +97,43 @@ class AllocatorNode(Node):
     # ------------------------------------------------------------------ inputs
     def _on_odom(self, msg: Odometry) -> None:
         try:
-            stamp, state = odom_from_msg(msg)
+            stamp, state = odom_from_msg(msg, self.settings.world_frame, self.settings.body_frame)
         except InvalidMessage as exc:
             self.get_logger().warning(f"odom rejected: {exc}", throttle_duration_sec=1.0)
             return
-        if self.pairing.add_odometry(stamp, state.attitude, time.monotonic()):
+        self.arrivals.feed("odometry", steady_now())
+        if self.pairing.add_odometry(stamp, state.attitude):
             self.get_logger().info("odometry stamp went back in time: pairing restarted", throttle_duration_sec=1.0)
         self._try_allocate()
 
     def _on_force(self, msg: WrenchStamped) -> None:
         try:
-            stamp, force, _ = wrench_from_msg(msg, "force_cmd")
-            self._check_frame(msg, "force_cmd", self.settings.world_frame)
+            stamp, force, _ = wrench_from_msg(msg, "force_cmd", self.settings.world_frame)
         except InvalidMessage as exc:
             self.get_logger().warning(f"force_cmd rejected: {exc}", throttle_duration_sec=1.0)
             return
-        self.pairing.add_force(stamp, force, time.monotonic())
+        self.arrivals.feed("force_cmd", steady_now())
+        self.pairing.add_force(stamp, force)
         self._try_allocate()
 
     def _on_torque(self, msg: WrenchStamped) -> None:
         try:
-            stamp, _, torque = wrench_from_msg(msg, "torque_cmd")
-            self._check_frame(msg, "torque_cmd", self.settings.body_frame)
+            stamp, _, torque = wrench_from_msg(msg, "torque_cmd", self.settings.body_frame)
         except InvalidMessage as exc:
             self.get_logger().warning(f"torque_cmd rejected: {exc}", throttle_duration_sec=1.0)
             return
-        self.pairing.add_torque(stamp, torque, time.monotonic())
+        self.arrivals.feed("torque_cmd", steady_now())
+        self.pairing.add_torque(stamp, torque)
         self._try_allocate()
 
-    @staticmethod
-    def _check_frame(msg: WrenchStamped, name: str, expected: str) -> None:
-        frame = msg.header.frame_id
-        if frame and frame != expected:
-            raise InvalidMessage(f"{name} is in frame {frame!r}, expected {expected!r}")
-
     # ---------------------------------------------------------------- watchdog
+    @staticmethod
+    def _timeouts(settings: AllocatorSettings) -> dict[str, float]:
+        return {"odometry": settings.odom_timeout, "force_cmd": settings.wrench_timeout,
+                "torque_cmd": settings.wrench_timeout}
+
     def _stale_reason(self) -> str:
-        s = self.settings
-        return self.pairing.stale_reason(time.monotonic(), s.odom_timeout, s.wrench_timeout)
+        return self.arrivals.stale_reason(steady_now())
 
     def _update_failsafe(self, reason: str) -> bool:
         """Track failsafe transitions (logged once each way); True while in failsafe."""
@@ -163,58 +163,35 @@ class AllocatorNode(Node):
             return
         s = self.settings
         up = up_direction(s.up_source, demand.attitude)
+        wrench = body_wrench_demand(demand.attitude, demand.world_force, demand.torque)  # eq. 43: R^T f0
         try:
-            result = self._allocator.allocate(demand.wrench, up=up, failed=s.failed_rotors, method=s.method)
+            result = self._allocator.allocate(wrench, up=up, failed=s.failed_rotors, method=s.method)
         except ValueError as exc:  # not expected after validation; never crash the loop
             self.get_logger().error(f"allocation failed: {exc}", throttle_duration_sec=1.0)
-            self._publish_safe(f"allocation failed: {exc}", demand.stamp_ns, demand.wrench)
+            self._publish_safe(f"allocation failed: {exc}", demand.stamp_ns, wrench)
             return
         self._publish(demand, result, infeasibility_reason(result, up))
 
     def _publish(self, demand: PairedDemand, result: AllocationResult, reason: str) -> None:
-        command = self._rotor_command(demand.stamp_ns, result.commands)
-        status = self._status(command, result.demanded_wrench, result.achieved_wrench,
-                              result.saturated | result.failed, result.feasible, False, result.method, reason,
-                              result.solve_time_s)
+        command = rotor_command_to_msg(demand.stamp_ns, self.settings.body_frame, self._mode, result.commands)
+        status = allocation_status_to_msg(command.header, result.demanded_wrench, result.achieved_wrench,
+                                          result.saturated | result.failed, result.feasible, False, result.method,
+                                          reason, result.solve_time_s)
         self._rotor_pub.publish(command)
         self._status_pub.publish(status)
 
     def _publish_safe(self, reason: str, stamp_ns: int | None = None, demanded: np.ndarray | None = None) -> None:
         if stamp_ns is None:
             stamp_ns = self.get_clock().now().nanoseconds
-        command = self._rotor_command(stamp_ns, self._safe)
+        command = rotor_command_to_msg(stamp_ns, self.settings.body_frame, self._mode, self._safe)
         failed = np.zeros(self.airframe.rotor_count, dtype=bool)
         failed[list(self.settings.failed_rotors)] = True
-        status = self._status(command, np.zeros(6) if demanded is None else demanded,
-                              self._allocator.model.wrench(self._safe), at_limits(self.airframe, self._safe) | failed,
-                              False, True, "failsafe", reason, 0.0)
+        status = allocation_status_to_msg(command.header, np.zeros(6) if demanded is None else demanded,
+                                          self._allocator.model.wrench(self._safe),
+                                          at_limits(self.airframe, self._safe) | failed,
+                                          False, True, "failsafe", reason, 0.0)
         self._rotor_pub.publish(command)
         self._status_pub.publish(status)
-
-    def _rotor_command(self, stamp_ns: int, values: np.ndarray) -> RotorCommand:
-        msg = RotorCommand()
-        set_stamp(msg.header, stamp_ns)
-        msg.header.frame_id = self.settings.body_frame
-        msg.mode = self._mode
-        msg.values = [float(v) for v in values]
-        return msg
-
-    @staticmethod
-    def _status(command: RotorCommand, demanded: np.ndarray, achieved: np.ndarray, saturated: np.ndarray,
-                feasible: bool, failsafe: bool, method: str, reason: str, solve_time: float) -> AllocationStatus:
-        msg = AllocationStatus()
-        msg.header = command.header
-        fill_vector(msg.demanded.force, demanded[:3])
-        fill_vector(msg.demanded.torque, demanded[3:])
-        fill_vector(msg.achieved.force, achieved[:3])
-        fill_vector(msg.achieved.torque, achieved[3:])
-        msg.saturated = [bool(v) for v in saturated]
-        msg.feasible = bool(feasible)
-        msg.failsafe = bool(failsafe)
-        msg.method = method
-        msg.reason = reason
-        msg.solve_time = float(solve_time)
-        return msg
 
     # -------------------------------------------------------------- parameters
     def _on_set_parameters(self, parameters):
@@ -230,6 +207,7 @@ class AllocatorNode(Node):
         except ValueError as exc:
             return set_parameters_result(False, str(exc))
         previous, self._params, self.settings = self.settings, merged, settings
+        self.arrivals.timeouts = self._timeouts(settings)
         if settings.failsafe_rate != previous.failsafe_rate:
             self.destroy_timer(self._watchdog)
             self._watchdog = self._make_watchdog()

@@ -42,7 +42,7 @@ from hexrotor_control.control.setpoints import (
     SetpointTracker,
     check_parameter,
 )
-from hexrotor_control.control.watchdog import ArrivalWatchdog
+from hexrotor_control.control.watchdog import ArrivalWatchdog, steady_now
 from hexrotor_control.model.geometry import reference_plane_normal
 from hexrotor_control.model.state import VehicleState
 from hexrotor_control.nodes.common import (
@@ -88,7 +88,7 @@ class ControllerNode(Node):
             check_parameter(name, value)  # a bad file or -p value: ValueError, node_main says which
         self.airframe = declare_airframe(self)
         self.tracker = SetpointTracker(reference_plane_normal(self.airframe))
-        self.watchdog = ArrivalWatchdog(self.parameters["odom_timeout"])
+        self.watchdog = ArrivalWatchdog({"odometry": self.parameters["odom_timeout"]})
         self.output = self.create_publisher(WrenchStamped, output_topic, STREAM_QOS)
         self._steady = rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME)
         self._pending: Apply | None = None
@@ -116,9 +116,6 @@ class ControllerNode(Node):
         self.get_logger().info(f"{self.get_name()} running for airframe {self.airframe.name!r}: odom -> "
                                f"{self.output.topic_name}")
 
-    def _now_steady(self) -> float:
-        return self._steady.now().nanoseconds * 1e-9
-
     # -- inputs
     def _on_odom(self, msg: Odometry) -> None:
         try:
@@ -126,7 +123,7 @@ class ControllerNode(Node):
         except InvalidMessage as exc:
             self.get_logger().warning(f"odom rejected: {exc}; no output for it", throttle_duration_sec=1.0)
             return
-        if self.watchdog.feed(self._now_steady()):
+        if self.watchdog.feed("odometry", steady_now()):
             self.get_logger().info("odom fresh again: output resumed")
         self.tracker.odometry(stamp, state)
         reference = self.tracker.sample(stamp)
@@ -161,8 +158,9 @@ class ControllerNode(Node):
         self.tracker.set_trajectory(points, stamp_ns(msg.header.stamp), self.get_clock().now().nanoseconds)
 
     def _on_watchdog(self) -> None:
-        if self.watchdog.check(self._now_steady()):
-            self.get_logger().warning(f"odom stale (none for {self.watchdog.timeout:g} s): output stopped")
+        if self.watchdog.check(steady_now()):
+            timeout = self.watchdog.timeouts["odometry"]
+            self.get_logger().warning(f"odom stale (none for {timeout:g} s): output stopped")
             self.on_stale()
 
     # -- live parameters
@@ -195,7 +193,7 @@ class ControllerNode(Node):
 
     def _configure_base(self, params: Mapping[str, Any]) -> Apply:
         timeout = check_parameter("odom_timeout", params["odom_timeout"])
-        return lambda: setattr(self.watchdog, "timeout", timeout)
+        return lambda: self.watchdog.timeouts.update(odometry=timeout)
 
 
 def _check_finite(msg: WrenchStamped) -> None:

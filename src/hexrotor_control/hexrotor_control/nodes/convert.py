@@ -1,9 +1,12 @@
 """Messages <-> core arrays: the one boundary where ROS message conventions meet the core.
 
-``nav_msgs/Odometry`` follows REP-105: pose in ``odom`` (ENU), twist in the child frame
-``base_link`` — so the linear velocity on the wire is body-axes and is rotated to world here.
-Quaternions on the wire and in the core are both x, y, z, w (body -> world): no reordering.
-Every ``*_from_msg`` validates (finite numbers, unit quaternion) and raises
+Every conversion of every message the nodes exchange lives here: odometry, wrenches, pose and
+trajectory setpoints, ``hexrotor_msgs/RotorCommand``, ``hexrotor_msgs/AllocationStatus`` and the
+simulator's ``rotor_state``. ``nav_msgs/Odometry`` follows REP-105: pose in ``odom`` (ENU),
+twist in the child frame ``base_link`` — so the linear velocity on the wire is body-axes and is
+rotated to world here. Quaternions on the wire and in the core are both x, y, z, w (body ->
+world): no reordering. Every ``*_from_msg`` validates (finite numbers, unit quaternion, frame
+ids: an empty frame id means the expected one, any other is refused) and raises
 :class:`InvalidMessage` with a reason, which the node logs (rate-limited) and drops.
 """
 from __future__ import annotations
@@ -13,14 +16,19 @@ from dataclasses import dataclass
 import numpy as np
 from geometry_msgs.msg import PoseStamped, Quaternion, Vector3, WrenchStamped
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
+from hexrotor_control.model.airframe import Airframe
 from hexrotor_control.model.frames import rotate_vector, world_to_body
 from hexrotor_control.model.state import VehicleState
+from hexrotor_msgs.msg import AllocationStatus, RotorCommand
 
 WORLD_FRAME = "odom"
 BODY_FRAME = "base_link"
 _UNIT_TOLERANCE = 1e-3  # |q| within this of 1 is accepted (and renormalised)
+# RotorCommand.mode of each rotor kind (an airframe takes only its own)
+COMMAND_MODES = {"fixed_pitch": RotorCommand.MODE_ROTOR_SPEED, "variable_pitch": RotorCommand.MODE_COLLECTIVE_PITCH}
 
 
 class InvalidMessage(ValueError):
@@ -65,8 +73,17 @@ def unit_quaternion(name: str, q: np.ndarray) -> np.ndarray:
     return q / norm
 
 
-def odom_from_msg(msg: Odometry) -> tuple[int, VehicleState]:
+def check_frame(name: str, frame: str, expected: str) -> None:
+    """An empty frame id means ``expected``; any other frame is refused (no tf lookups here)."""
+    if frame and frame != expected:
+        raise InvalidMessage(f"{name} is in frame {frame!r}, expected {expected!r}")
+
+
+def odom_from_msg(msg: Odometry, world_frame: str = WORLD_FRAME, body_frame: str = BODY_FRAME,
+                  ) -> tuple[int, VehicleState]:
     """(stamp_ns, validated state); linear velocity rotated from base_link (REP-105) to world."""
+    check_frame("odom", msg.header.frame_id, world_frame)
+    check_frame("odom child", msg.child_frame_id, body_frame)
     position = _finite("odom position", np.array([msg.pose.pose.position.x, msg.pose.pose.position.y,
                                                    msg.pose.pose.position.z]))
     attitude = unit_quaternion("odom orientation", quaternion(msg.pose.pose.orientation))
@@ -91,8 +108,10 @@ def odom_to_msg(ns: int, state: VehicleState, msg: Odometry | None = None) -> Od
     return msg
 
 
-def wrench_from_msg(msg: WrenchStamped, name: str) -> tuple[int, np.ndarray, np.ndarray]:
-    """(stamp_ns, force, torque) of a WrenchStamped, validated."""
+def wrench_from_msg(msg: WrenchStamped, name: str, frame: str | None = None) -> tuple[int, np.ndarray, np.ndarray]:
+    """(stamp_ns, force, torque) of a WrenchStamped, validated (and its frame, if ``frame`` is given)."""
+    if frame is not None:
+        check_frame(name, msg.header.frame_id, frame)
     force = _finite(f"{name} force", vector(msg.wrench.force))
     torque = _finite(f"{name} torque", vector(msg.wrench.torque))
     return stamp_ns(msg.header.stamp), force, torque
@@ -114,8 +133,9 @@ class PoseSetpoint:
     normalised: bool  # the quaternion was not unit and has been normalised (warn)
 
 
-def pose_setpoint_from_msg(msg: PoseStamped) -> PoseSetpoint:
+def pose_setpoint_from_msg(msg: PoseStamped, world_frame: str = WORLD_FRAME) -> PoseSetpoint:
     """An all-zero quaternion (the ``ros2 topic pub`` default) means "level, current yaw"."""
+    check_frame("setpoint", msg.header.frame_id, world_frame)
     position = _finite("setpoint position", np.array([msg.pose.position.x, msg.pose.position.y,
                                                       msg.pose.position.z]))
     q = _finite("setpoint orientation", quaternion(msg.pose.orientation))
@@ -140,7 +160,8 @@ class TrajectoryPoint:
     body_acceleration: np.ndarray
 
 
-def trajectory_from_msg(msg: MultiDOFJointTrajectory) -> list[TrajectoryPoint]:
+def trajectory_from_msg(msg: MultiDOFJointTrajectory, world_frame: str = WORLD_FRAME) -> list[TrajectoryPoint]:
+    check_frame("trajectory", msg.header.frame_id, world_frame)
     if not msg.points:
         raise InvalidMessage("trajectory has no points")
     points = []
@@ -169,3 +190,65 @@ def trajectory_from_msg(msg: MultiDOFJointTrajectory) -> list[TrajectoryPoint]:
             body_acceleration=_finite(f"point {index} angular acceleration", vector(acc.angular)) if acc else zero,
         ))
     return points
+
+
+def rotor_command_to_msg(ns: int, frame: str, mode: int, values: np.ndarray) -> RotorCommand:
+    """A rotor_cmd: one value per rotor (rad/s or rad), stamped with the odometry it answers."""
+    msg = RotorCommand()
+    set_stamp(msg.header, ns)
+    msg.header.frame_id = frame
+    msg.mode = mode
+    msg.values = [float(v) for v in values]
+    return msg
+
+
+def rotor_command_from_msg(msg: RotorCommand, airframe: Airframe) -> tuple[int, np.ndarray]:
+    """(stamp_ns, commands) of a rotor_cmd for ``airframe``; :class:`InvalidMessage` says why not."""
+    expected_mode = COMMAND_MODES[airframe.rotor_kind]
+    if msg.mode != expected_mode:
+        raise InvalidMessage(f"mode {msg.mode}, but the {airframe.rotor_kind} airframe takes mode {expected_mode}")
+    values = np.array(msg.values, dtype=float)
+    if values.size != airframe.rotor_count:
+        raise InvalidMessage(f"{values.size} values, but the airframe has {airframe.rotor_count} rotors")
+    if not np.all(np.isfinite(values)):
+        raise InvalidMessage("values contain NaN or Inf")
+    return stamp_ns(msg.header.stamp), values
+
+
+def allocation_status_to_msg(header, demanded: np.ndarray, achieved: np.ndarray, saturated: np.ndarray,
+                             feasible: bool, failsafe: bool, method: str, reason: str,
+                             solve_time: float) -> AllocationStatus:
+    """allocation/status: demanded vs achieved body wrench [f, t], per-rotor saturation, outcome."""
+    msg = AllocationStatus()
+    msg.header = header
+    fill_vector(msg.demanded.force, demanded[:3])
+    fill_vector(msg.demanded.torque, demanded[3:])
+    fill_vector(msg.achieved.force, achieved[:3])
+    fill_vector(msg.achieved.torque, achieved[3:])
+    msg.saturated = [bool(v) for v in saturated]
+    msg.feasible = bool(feasible)
+    msg.failsafe = bool(failsafe)
+    msg.method = method
+    msg.reason = reason
+    msg.solve_time = float(solve_time)
+    return msg
+
+
+def rotor_state_to_msg(ns: int, airframe: Airframe, rotors: np.ndarray) -> JointState:
+    """rotor_state: ``rotor_1`` .. ``rotor_m``; fixed pitch: actual speed in ``velocity`` (rad/s);
+    variable pitch: actual pitch in ``position`` (rad), the fixed speed in ``velocity``."""
+    msg = JointState()
+    set_stamp(msg.header, ns)
+    msg.header.frame_id = BODY_FRAME
+    msg.name = [f"rotor_{i + 1}" for i in range(rotors.size)]
+    if airframe.rotor_kind == "variable_pitch":
+        msg.position = [float(v) for v in rotors]
+        msg.velocity = [float(airframe.fixed_speed)] * rotors.size
+    else:
+        msg.velocity = [float(v) for v in rotors]
+    return msg
+
+
+def rotor_state_from_msg(msg: JointState, airframe: Airframe) -> np.ndarray:
+    """The actual rotor states of a rotor_state message (rad/s, or rad for variable pitch)."""
+    return np.array(msg.position if airframe.rotor_kind == "variable_pitch" else msg.velocity, dtype=float)

@@ -1,4 +1,5 @@
-"""allocator_core: parameter validation, stamp pairing, watchdog text, infeasibility reasons."""
+"""The allocator's core pieces: settings validation, stamp pairing, the eq. 43 demand, the arrival
+watchdog's text, infeasibility reasons."""
 from __future__ import annotations
 
 import math
@@ -6,18 +7,17 @@ import math
 import numpy as np
 import pytest
 from hexrotor_control.allocation.allocator import Allocator
-from hexrotor_control.allocation.demand import up_direction
-from hexrotor_control.allocation.pairing import (
-    WrenchPairing,
-    world_to_body,
-)
+from hexrotor_control.allocation.demand import body_wrench_demand, up_direction
+from hexrotor_control.allocation.pairing import WrenchPairing
 from hexrotor_control.allocation.settings import (
     AllocatorSettings,
     parse_failed_rotors,
     settings_from_params,
 )
 from hexrotor_control.allocation.status import infeasibility_reason
+from hexrotor_control.control.watchdog import ArrivalWatchdog
 from hexrotor_control.model.airframe import load_airframe
+from hexrotor_control.model.frames import world_to_body
 from hexrotor_control.model.geometry import level_attitude, reference_plane_normal
 from hexrotor_control.model.params import (
     config_dir,
@@ -81,24 +81,26 @@ def test_pairing_needs_equal_stamps_newer_than_the_last() -> None:
     pairing = WrenchPairing()
     force, torque = np.array([0.0, 0.0, 49.0]), np.array([0.1, 0.0, 0.0])
     assert pairing.take() is None
-    pairing.add_force(10, force, 0.0)
-    pairing.add_torque(10, torque, 0.0)
+    pairing.add_force(10, force)
+    pairing.add_torque(10, torque)
     assert pairing.take() is None  # no odometry at all yet
-    pairing.add_odometry(9, IDENTITY, 0.0)
-    pairing.add_odometry(10, LEVEL, 0.0)
+    pairing.add_odometry(9, IDENTITY)
+    pairing.add_odometry(10, LEVEL)
     demand = pairing.take()
     assert demand is not None and demand.stamp_ns == 10 and demand.matched_odometry
-    np.testing.assert_allclose(demand.wrench, np.concatenate([world_to_body(LEVEL, force), torque]))
+    np.testing.assert_array_equal(demand.attitude, LEVEL)
+    np.testing.assert_allclose(body_wrench_demand(demand.attitude, demand.world_force, demand.torque),
+                               np.concatenate([world_to_body(LEVEL, force), torque]))
     assert pairing.take() is None  # taken once
-    pairing.add_torque(11, torque, 0.0)
+    pairing.add_torque(11, torque)
     assert pairing.take() is None  # force 10, torque 11
-    pairing.add_force(11, force, 0.0)
+    pairing.add_force(11, force)
     assert pairing.take() is None  # odometry 11 not here yet: the commands overtook it, wait
-    pairing.add_odometry(12, IDENTITY, 0.0)  # a newer one came instead (11 lost): use the latest
+    pairing.add_odometry(12, IDENTITY)  # a newer one came instead (11 lost): use the latest
     demand = pairing.take()
     assert demand.stamp_ns == 11 and not demand.matched_odometry and demand.attitude_stamp_ns == 12
-    pairing.add_force(9, force, 0.0)
-    pairing.add_torque(9, torque, 0.0)
+    pairing.add_force(9, force)
+    pairing.add_torque(9, torque)
     assert pairing.take() is None  # older than the last taken
     pairing.restart()
     assert pairing.take().stamp_ns == 9  # after a failsafe a restarted source may reuse stamps
@@ -108,43 +110,52 @@ def test_pairing_uses_the_attitude_of_the_stamp_and_keeps_a_bounded_history() ->
     pairing = WrenchPairing(history=3)
     attitudes = {k: Rotation.from_euler("z", 0.1 * k).as_quat() for k in range(1, 6)}
     for k, q in attitudes.items():
-        pairing.add_odometry(k, q, 0.0)
+        pairing.add_odometry(k, q)
     assert pairing.odometry_stamps == (3, 4, 5)
     force = np.array([1.0, 0.0, 0.0])
     for stamp, used in ((4, 4), (2, 5)):  # 2 was dropped from the history: latest (5) used
         pairing.restart()
-        pairing.add_force(stamp, force, 0.0)
-        pairing.add_torque(stamp, np.zeros(3), 0.0)
+        pairing.add_force(stamp, force)
+        pairing.add_torque(stamp, np.zeros(3))
         demand = pairing.take()
         assert demand.attitude_stamp_ns == used
-        np.testing.assert_allclose(demand.body_force, Rotation.from_quat(attitudes[used]).inv().apply(force))
+        body_force = body_wrench_demand(demand.attitude, demand.world_force, demand.torque)[:3]
+        np.testing.assert_allclose(body_force, Rotation.from_quat(attitudes[used]).inv().apply(force))
 
 
 def test_odometry_going_back_in_time_restarts_pairing() -> None:
     pairing = WrenchPairing()
-    pairing.add_odometry(100, IDENTITY, 0.0)
-    pairing.add_force(100, np.zeros(3), 0.0)
-    pairing.add_torque(100, np.zeros(3), 0.0)
+    pairing.add_odometry(100, IDENTITY)
+    pairing.add_force(100, np.zeros(3))
+    pairing.add_torque(100, np.zeros(3))
     assert pairing.take().stamp_ns == 100
-    assert not pairing.add_odometry(100, IDENTITY, 0.0)  # a repeat is not a reset
-    assert pairing.add_odometry(5, LEVEL, 0.0)  # simulation restarted
+    assert not pairing.add_odometry(100, IDENTITY)  # a repeat is not a reset
+    assert pairing.add_odometry(5, LEVEL)  # simulation restarted
     assert pairing.odometry_stamps == (5,) and pairing.last_taken is None
-    pairing.add_force(5, np.zeros(3), 0.0)
-    pairing.add_torque(5, np.zeros(3), 0.0)
+    pairing.add_force(5, np.zeros(3))
+    pairing.add_torque(5, np.zeros(3))
     assert pairing.take().stamp_ns == 5
 
 
 def test_stale_reason_names_each_input() -> None:
-    pairing = WrenchPairing()
-    assert pairing.stale_reason(0.0, 0.5, 0.5) == (
-        "odometry never received; force_cmd never received; torque_cmd never received")
-    pairing.add_odometry(1, IDENTITY, 10.0)
-    pairing.add_force(1, np.zeros(3), 10.4)
-    pairing.add_torque(1, np.zeros(3), 10.6)
-    assert pairing.stale_reason(10.5, 0.5, 0.5) == ""  # at the timeout: still fresh
-    assert pairing.stale_reason(10.73, 0.5, 0.5) == "odometry stale 0.73 s > 0.5 s"
-    assert pairing.stale_reason(11.0, 0.5, 0.5) == "odometry stale 1.00 s > 0.5 s; force_cmd stale 0.60 s > 0.5 s"
-    assert pairing.stale_reason(11.0, 2.0, 0.5) == "force_cmd stale 0.60 s > 0.5 s"  # separate timeouts
+    dog = ArrivalWatchdog({"odometry": 0.5, "force_cmd": 0.5, "torque_cmd": 0.5})
+    assert dog.stale_reason(0.0) == "odometry never received; force_cmd never received; torque_cmd never received"
+    dog.feed("odometry", 10.0)
+    dog.feed("force_cmd", 10.4)
+    dog.feed("torque_cmd", 10.6)
+    assert dog.stale_reason(10.5) == ""  # at the timeout: still fresh
+    assert dog.stale_reason(10.73) == "odometry stale 0.73 s > 0.5 s"
+    assert dog.stale_reason(11.0) == "odometry stale 1.00 s > 0.5 s; force_cmd stale 0.60 s > 0.5 s"
+    dog.timeouts["odometry"] = 2.0
+    assert dog.stale_reason(11.0) == "force_cmd stale 0.60 s > 0.5 s"  # separate timeouts
+
+
+def test_watchdog_reports_a_stale_period_once_and_its_end() -> None:
+    dog = ArrivalWatchdog({"odometry": 0.5})
+    assert dog.check(100.0) == []  # never fed: no transition (a controller has nothing to answer)
+    assert not dog.feed("odometry", 100.0)
+    assert dog.check(100.5) == [] and dog.check(100.6) == ["odometry"] and dog.check(101.0) == []
+    assert dog.feed("odometry", 101.0) and dog.stale_reason(101.0) == ""
 
 
 def test_up_direction_is_the_world_vertical_in_body_axes() -> None:
