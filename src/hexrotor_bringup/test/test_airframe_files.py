@@ -104,7 +104,12 @@ BAD_FILES = {
     "negative_time_constant": ({"motor_time_constant": -0.1}, "airframe.motor_time_constant", "negative"),
     "negative_gravity": ({"gravity": -9.81}, "airframe.gravity", "positive"),
     "nan_position": ({"rotor_positions": [float("nan")] + [0.3] * 17}, "airframe.rotor_positions", "NaN"),
-    "variable_pitch_without_speed": ({"rotor_kind": "variable_pitch"}, "airframe.fixed_speed", "positive"),
+    "variable_pitch_without_speed": ({"rotor_kind": "variable_pitch"}, "airframe.fixed_speed", "missing"),
+    "variable_pitch_zero_speed": ({"rotor_kind": "variable_pitch", "fixed_speed": 0.0}, "airframe.fixed_speed",
+                                  "positive"),
+    # No default airframe is layered under a file: a missing required field is an error.
+    "missing_motor_time_constant": ({"motor_time_constant": None}, "airframe.motor_time_constant", "missing"),
+    "missing_command_max": ({"command_max": None}, "airframe.command_max", "missing"),
 }
 
 

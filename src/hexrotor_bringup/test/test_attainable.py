@@ -9,7 +9,7 @@ from hexrotor_bringup.analysis.attainable import (
     max_force,
     max_force_world,
 )
-from hexrotor_control.allocation.allocator import allocate
+from hexrotor_control.allocation.allocator import Allocator
 from hexrotor_control.model.airframe import load_airframe
 from hexrotor_control.model.geometry import REFERENCE_NORMAL, level_attitude
 from hexrotor_control.model.params import airframe_path
@@ -49,8 +49,8 @@ def test_max_force_is_the_allocation_boundary(airframe) -> None:
     direction /= np.linalg.norm(direction)
     base = airframe.weight * REFERENCE_NORMAL
     s = max_force(airframe, direction, base_force=base)
-    inside = allocate(airframe, np.r_[base + 0.999 * s * direction, np.zeros(3)])
-    outside = allocate(airframe, np.r_[base + 1.001 * s * direction, np.zeros(3)])
+    inside = Allocator(airframe).allocate(np.r_[base + 0.999 * s * direction, np.zeros(3)])
+    outside = Allocator(airframe).allocate(np.r_[base + 1.001 * s * direction, np.zeros(3)])
     assert inside.feasible and not outside.feasible
 
 

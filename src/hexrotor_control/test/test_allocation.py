@@ -6,14 +6,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hexrotor_control.allocation.allocator import (
-    AllocationResult,
-    Allocator,
-    allocate,
-)
-from hexrotor_control.allocation.methods import (
-    paired_pitch_solution,
-)
+from hexrotor_control.allocation.allocator import AllocationResult, Allocator
+from hexrotor_control.allocation.methods import paired_pitch_solution
 from hexrotor_control.allocation.model import EffectivenessModel
 from hexrotor_control.allocation.solver import (
     lexicographic_least_squares,
@@ -74,7 +68,7 @@ def up_force_range(airframe: Airframe, torque: np.ndarray, up: np.ndarray, faile
 
 
 def test_level_hover_is_exact_and_equal_speeds() -> None:
-    result = allocate(FIXED, np.r_[FIXED.weight * N_XYZ, 0.0, 0.0, 0.0])
+    result = Allocator(FIXED).allocate(np.r_[FIXED.weight * N_XYZ, 0.0, 0.0, 0.0])
     assert result.feasible and result.method == "exact"
     np.testing.assert_allclose(result.commands, 532.475, atol=1e-3)
     np.testing.assert_allclose(result.achieved_wrench, result.demanded_wrench, atol=1e-9)
@@ -82,7 +76,7 @@ def test_level_hover_is_exact_and_equal_speeds() -> None:
 
 
 def test_variable_pitch_level_hover_uses_equal_pitch() -> None:
-    result = allocate(VARIABLE, np.r_[VARIABLE.weight * N_XYZ, 0.0, 0.0, 0.0])
+    result = Allocator(VARIABLE).allocate(np.r_[VARIABLE.weight * N_XYZ, 0.0, 0.0, 0.0])
     assert result.feasible and result.method == "exact"
     np.testing.assert_allclose(result.commands, VARIABLE.weight / np.sqrt(3) / 2 / VARIABLE.thrust_coefficient, rtol=1e-12)
 
@@ -117,7 +111,7 @@ def test_variable_pitch_newton_path_for_a_failed_rotor_reproduces_a_feasible_wre
     truth = commands_at(VARIABLE, [0.6, 0.3, 0.55, 0.4, 0.7, 0.5])
     truth[4] = 0.0  # rotor 5 failed at the safe (zero) pitch; five rotors make six equations
     wrench = body_wrench(VARIABLE, truth)
-    result = allocate(VARIABLE, wrench, failed=(4,))
+    result = Allocator(VARIABLE).allocate(wrench, failed=(4,))
     assert result.commands[4] == 0.0
     assert result.feasible
     np.testing.assert_allclose(result.achieved_wrench, wrench, atol=1e-8)
@@ -135,7 +129,7 @@ def test_redundant_airframe_uses_the_pseudo_inverse() -> None:
         safe_command=np.zeros(8),
     )
     wrench = np.r_[eight.weight * N_XYZ, 0.5, -0.2, 0.1]
-    result = allocate(eight, wrench)
+    result = Allocator(eight).allocate(wrench)
     assert result.feasible and result.commands.shape == (8,)
     np.testing.assert_allclose(body_wrench(eight, result.commands), wrench, atol=1e-8)
 
@@ -193,7 +187,7 @@ def test_variable_pitch_keeps_a_feasible_torque_when_the_force_is_infeasible(fra
 
 def test_upside_down_hover_with_one_directional_rotors_is_infeasible_but_safe() -> None:
     wrench = np.r_[-FIXED.weight * N_XYZ, 0.0, 0.0, 0.0]  # body "up" = -n_xyz: weight along it
-    result = allocate(FIXED, wrench, up=-N_XYZ)
+    result = Allocator(FIXED).allocate(wrench, up=-N_XYZ)
     assert not result.feasible and result.method == "prioritized"
     np.testing.assert_allclose(result.achieved_wrench[3:], 0.0, atol=1e-9)  # torque kept
     np.testing.assert_allclose(result.commands, 0.0, atol=1e-6)  # thrust cannot point along -n_xyz
@@ -201,13 +195,13 @@ def test_upside_down_hover_with_one_directional_rotors_is_infeasible_but_safe() 
 
 
 def test_upside_down_hover_is_feasible_with_variable_pitch() -> None:
-    result = allocate(VARIABLE, np.r_[-VARIABLE.weight * N_XYZ, 0.0, 0.0, 0.0], up=-N_XYZ)
+    result = Allocator(VARIABLE).allocate(np.r_[-VARIABLE.weight * N_XYZ, 0.0, 0.0, 0.0], up=-N_XYZ)
     assert result.feasible and np.all(result.commands < 0.0)
 
 
 def test_torque_beyond_limits_is_met_as_closely_as_possible_before_force() -> None:
     wrench = np.r_[FIXED.weight * N_XYZ, 30.0, 0.0, 0.0]
-    result = allocate(FIXED, wrench)
+    result = Allocator(FIXED).allocate(wrench)
     assert not result.feasible and result.method == "prioritized"
     error = np.linalg.norm(result.achieved_wrench[3:] - wrench[3:])
     assert error == pytest.approx(min_torque_error(FIXED, wrench[3:], ()), abs=1e-6)
@@ -218,20 +212,20 @@ def test_lateral_force_at_level_and_pure_yaw_are_feasible() -> None:
     lateral = np.r_[FIXED.weight * N_XYZ + 10.0 * np.array([1.0, -1.0, 0.0]) / np.sqrt(2.0), 0.0, 0.0, 0.0]
     yaw = np.r_[FIXED.weight * N_XYZ, 2.0 * N_XYZ]
     for wrench in (lateral, yaw):
-        result = allocate(FIXED, wrench, up=N_XYZ)
+        result = Allocator(FIXED).allocate(wrench, up=N_XYZ)
         assert result.feasible and result.method == "exact"
         np.testing.assert_allclose(result.achieved_wrench, wrench, atol=1e-9)
 
 
 def test_hover_with_a_failed_rotor_keeps_zero_torque() -> None:
-    result = allocate(FIXED, np.r_[FIXED.weight * N_XYZ, 0.0, 0.0, 0.0], failed=(0,))
+    result = Allocator(FIXED).allocate(np.r_[FIXED.weight * N_XYZ, 0.0, 0.0, 0.0], failed=(0,))
     assert result.commands[0] == 0.0
     np.testing.assert_allclose(result.achieved_wrench[3:], 0.0, atol=1e-7)
     assert_within_limits(FIXED, result)
 
 
 def test_exact_method_alone_reports_an_infeasible_wrench() -> None:
-    result = allocate(FIXED, np.r_[-FIXED.weight * N_XYZ, 0.0, 0.0, 0.0], method="exact")
+    result = Allocator(FIXED).allocate(np.r_[-FIXED.weight * N_XYZ, 0.0, 0.0, 0.0], method="exact")
     assert result.method == "exact" and not result.feasible
     assert_within_limits(FIXED, result)
 
@@ -239,7 +233,7 @@ def test_exact_method_alone_reports_an_infeasible_wrench() -> None:
 def test_allocator_and_one_shot_function_agree() -> None:
     wrench = np.r_[10.0, 30.0, 20.0, 1.0, -0.5, 0.2]
     a = Allocator(FIXED).allocate(wrench)
-    b = allocate(FIXED, wrench)
+    b = Allocator(FIXED).allocate(wrench)
     np.testing.assert_array_equal(a.commands, b.commands)
     assert a.solve_time_s >= 0.0
     np.testing.assert_allclose(a.unallocated_wrench, a.demanded_wrench - a.achieved_wrench)
@@ -257,7 +251,7 @@ def test_allocator_and_one_shot_function_agree() -> None:
 )
 def test_bad_requests_are_rejected(kwargs: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):
-        allocate(FIXED, **kwargs)
+        Allocator(FIXED).allocate(**kwargs)
 
 
 def test_lexicographic_solver_keeps_a_higher_level_exactly() -> None:

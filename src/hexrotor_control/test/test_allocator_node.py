@@ -422,3 +422,26 @@ def test_installed_executable_runs_with_params_file_and_namespace(rclpy_context,
     finally:
         executor.shutdown()
         probe.destroy_node()
+
+
+# ---------------------------------------------------------------- one airframe loader
+def test_without_airframe_parameters_the_default_file_is_flown_and_shown(rclpy_context: Any) -> None:
+    node = AllocatorNode(context=rclpy_context)
+    try:
+        assert node.airframe.name == AIRFRAME.name
+        np.testing.assert_array_equal(node.airframe.positions, AIRFRAME.positions)
+        assert node.airframe.motor_time_constant == AIRFRAME.motor_time_constant == 0.1
+        assert node.get_parameter("airframe.motor_time_constant").value == 0.1  # what is flown is visible
+    finally:
+        node.destroy_node()
+
+
+def test_an_airframe_file_is_not_layered_over_the_default(rclpy_context: Any) -> None:
+    # A user's airframe without motor_time_constant: the default's 0.1 s must not fill it in.
+    params = read_params_file(default_airframe_path())
+    del params["airframe.motor_time_constant"]
+    overrides = [Parameter(name, value=value) for name, value in params.items()]
+    with pytest.raises(ValueError, match="airframe.motor_time_constant: missing"):
+        AllocatorNode(context=rclpy_context, parameter_overrides=overrides)
+    with pytest.raises(ValueError, match="airframe.rotor_kind: missing"):  # one key alone is not an airframe
+        AllocatorNode(context=rclpy_context, parameter_overrides=[Parameter("airframe.mass", value=4.0)])

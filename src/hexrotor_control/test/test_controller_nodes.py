@@ -214,7 +214,7 @@ def test_force_cmd_is_the_core_output_stamped_with_the_odometry(rig: Rig) -> Non
 
 
 def test_torque_cmd_is_the_core_output_in_step_mode(rig: Rig) -> None:
-    node = rig.add(AttitudeControllerNode, parameter_overrides=step_mode())
+    rig.add(AttitudeControllerNode, parameter_overrides=step_mode())
     q_d = tilted(1.0, 0.3, 0.1)
     rig.send_pose((0.0, 0.0, 1.0), q_d)
     vehicle = state(attitude=tilted(0.2), rate=(0.3, -0.2, 0.1))
@@ -274,7 +274,7 @@ def test_before_any_setpoint_hold_first_position_and_level_at_first_yaw(rig: Rig
 
 
 def test_zero_quaternion_means_level_at_the_yaw_when_it_arrives(rig: Rig) -> None:
-    node = rig.add(AttitudeControllerNode, parameter_overrides=step_mode())
+    rig.add(AttitudeControllerNode, parameter_overrides=step_mode())
     at_arrival = state(attitude=tilted(0.9))
     rig.send_odom(T0, at_arrival, ("torque_cmd",))
     rig.send_pose((0.0, 0.0, 2.0), (0.0, 0.0, 0.0, 0.0))
@@ -358,7 +358,7 @@ def test_live_gain_changes_are_validated_and_rebuild_the_controller(rig: Rig) ->
     (result,) = node.set_parameters([Parameter("natural_frequency", value=2.0)])
     assert result.successful
     for name, value, reason in (("damping_ratio", -0.5, "damping_ratio: must be >= 0"),
-                                ("natural_frequency", math.nan, "natural_frequency: must be finite"),
+                                ("natural_frequency", math.nan, "natural_frequency: is NaN or Inf"),
                                 ("odom_timeout", 0.0, "odom_timeout"),
                                 ("airframe.mass", 6.0, "restart")):
         old = node.get_parameter(name).value

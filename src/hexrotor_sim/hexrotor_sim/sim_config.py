@@ -46,12 +46,12 @@ How the simulator node runs (no ``simulation.`` prefix; :class:`RunConfig`,
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 from hexrotor_control.model.geometry import level_attitude
+from hexrotor_control.model.validators import boolean, choice, integer, number, numbers
 
 from hexrotor_sim.state import SimulatorState
 
@@ -142,20 +142,15 @@ class SimulationConfig:
 
 
 def _check_finite(key: str, value: float) -> None:
-    if not math.isfinite(value):
-        raise ValueError(f"{PREFIX}{key}: must be finite, got {value}")
+    number(PREFIX + key, value)
 
 
 def _check_nonnegative(key: str, value: float) -> None:
-    _check_finite(key, value)
-    if value < 0.0:
-        raise ValueError(f"{PREFIX}{key}: cannot be negative, got {value}")
+    number(PREFIX + key, value, minimum=0.0)
 
 
 def _check_positive(key: str, value: float) -> None:
-    _check_finite(key, value)
-    if value <= 0.0:
-        raise ValueError(f"{PREFIX}{key}: must be positive, got {value}")
+    number(PREFIX + key, value, minimum=0.0, exclusive=True)
 
 
 def default_simulation_params() -> dict[str, Any]:
@@ -188,61 +183,25 @@ def _get(params: Mapping[str, Any], key: str) -> Any:
 
 
 def _number(params: Mapping[str, Any], key: str) -> float:
-    value = _get(params, key)
-    if isinstance(value, bool):
-        raise ValueError(f"{PREFIX}{key}: expected a number, got {value!r}")
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{PREFIX}{key}: expected a number, got {value!r}") from None
-    _check_finite(key, number)
-    return number
-
-
-def _numbers(params: Mapping[str, Any], key: str, length: int | None = None) -> list[float]:
-    value = _get(params, key)
-    if isinstance(value, (int, float)) and not isinstance(value, bool) and length is not None:
-        value = [value] * length  # a scalar broadcasts to every axis
-    if isinstance(value, (str, bytes, bool)) or not hasattr(value, "__iter__"):
-        raise ValueError(f"{PREFIX}{key}: expected a list of numbers, got {value!r}")
-    numbers: list[float] = []
-    for item in value:
-        if isinstance(item, bool):
-            raise ValueError(f"{PREFIX}{key}: expected a list of numbers, got {value!r}")
-        try:
-            numbers.append(float(item))
-        except (TypeError, ValueError):
-            raise ValueError(f"{PREFIX}{key}: expected a list of numbers, got {value!r}") from None
-        _check_finite(key, numbers[-1])
-    if length is not None and len(numbers) != length:
-        raise ValueError(f"{PREFIX}{key}: expected {length} numbers, got {len(numbers)}")
-    return numbers
+    return number(PREFIX + key, _get(params, key))
 
 
 def _vector3(params: Mapping[str, Any], key: str) -> Vector3:
-    x, y, z = _numbers(params, key, 3)
+    x, y, z = numbers(PREFIX + key, _get(params, key), 3, broadcast=True)  # a scalar fills every axis
     return (x, y, z)
 
 
 def _integer(params: Mapping[str, Any], key: str) -> int:
-    value = _get(params, key)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not float(value).is_integer():
-        raise ValueError(f"{PREFIX}{key}: expected an integer, got {value!r}")
-    if value < 0:
-        raise ValueError(f"{PREFIX}{key}: cannot be negative, got {value!r}")
-    return int(value)
+    return integer(PREFIX + key, _get(params, key), minimum=0)
 
 
 def _boolean(params: Mapping[str, Any], key: str) -> bool:
-    value = _get(params, key)
-    if not isinstance(value, bool):
-        raise ValueError(f"{PREFIX}{key}: expected true or false, got {value!r}")
-    return value
+    return boolean(PREFIX + key, _get(params, key))
 
 
 def _failures(params: Mapping[str, Any]) -> tuple[RotorFailure, ...]:
-    rotors = _numbers(params, "failure_rotors")
-    times = _numbers(params, "failure_times")
+    rotors = numbers(PREFIX + "failure_rotors", _get(params, "failure_rotors"))
+    times = numbers(PREFIX + "failure_times", _get(params, "failure_times"))
     if len(rotors) != len(times):
         raise ValueError(
             f"{PREFIX}failure_rotors: {len(rotors)} entries but {PREFIX}failure_times has {len(times)}"
@@ -308,17 +267,11 @@ class RunConfig:
     start_subscribers: int = 0  # wait for this many odom subscribers before the first sample
 
     def __post_init__(self) -> None:
-        if self.mode not in RUN_MODES:
-            raise ValueError(f"mode: expected one of {', '.join(RUN_MODES)}, got {self.mode!r}")
-        _check_run_positive("control_rate", self.control_rate)
-        if round(1e9 / self.control_rate) < 1:
-            raise ValueError(f"control_rate: {self.control_rate} Hz is above 1 GHz")
-        _check_run_positive("lockstep_timeout", self.lockstep_timeout)
-        if not math.isfinite(self.duration) or self.duration < 0.0:
-            raise ValueError(f"duration: must be finite and non-negative (0 = forever), got {self.duration}")
-        if isinstance(self.start_subscribers, bool) or not isinstance(self.start_subscribers, int) \
-                or self.start_subscribers < 0:
-            raise ValueError(f"start_subscribers: expected a whole number >= 0, got {self.start_subscribers!r}")
+        choice("mode", self.mode, RUN_MODES)
+        number("control_rate", self.control_rate, minimum=0.0, exclusive=True, maximum=1e9, unit="Hz")
+        number("lockstep_timeout", self.lockstep_timeout, minimum=0.0, exclusive=True, unit="s")
+        number("duration", self.duration, minimum=0.0, unit="s (0 = forever)")
+        integer("start_subscribers", self.start_subscribers, minimum=0)
 
     @property
     def control_period_ns(self) -> int:
@@ -345,42 +298,22 @@ def default_run_params() -> dict[str, Any]:
     }
 
 
-def _check_run_positive(key: str, value: float) -> None:
-    if not math.isfinite(value) or value <= 0.0:
-        raise ValueError(f"{key}: must be positive and finite, got {value}")
-
-
 def _run_value(params: Mapping[str, Any], key: str) -> Any:
     return params.get(key, default_run_params()[key])
 
 
-def _run_number(params: Mapping[str, Any], key: str) -> float:
-    value = _run_value(params, key)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{key}: expected a number, got {value!r}")
-    return float(value)
-
-
-def _run_boolean(params: Mapping[str, Any], key: str) -> bool:
-    value = _run_value(params, key)
-    if not isinstance(value, bool):
-        raise ValueError(f"{key}: expected true or false, got {value!r}")
-    return value
-
-
 def run_config_from_params(params: Mapping[str, Any]) -> RunConfig:
     """Build a :class:`RunConfig`; missing keys take their defaults, bad ones raise ``ValueError``."""
-    mode = _run_value(params, "mode")
-    if not isinstance(mode, str):
-        raise ValueError(f"mode: expected one of {', '.join(RUN_MODES)}, got {mode!r}")
     return RunConfig(
-        mode=mode,
-        control_rate=_run_number(params, "control_rate"),
-        publish_clock=_run_boolean(params, "publish_clock"),
-        lockstep_timeout=_run_number(params, "lockstep_timeout"),
-        start_hovering=_run_boolean(params, "start_hovering"),
-        duration=_run_number(params, "duration"),
-        start_subscribers=_run_value(params, "start_subscribers"),
+        mode=choice("mode", _run_value(params, "mode"), RUN_MODES),
+        control_rate=number("control_rate", _run_value(params, "control_rate"), minimum=0.0, exclusive=True,
+                            unit="Hz"),
+        publish_clock=boolean("publish_clock", _run_value(params, "publish_clock")),
+        lockstep_timeout=number("lockstep_timeout", _run_value(params, "lockstep_timeout"), minimum=0.0,
+                                exclusive=True, unit="s"),
+        start_hovering=boolean("start_hovering", _run_value(params, "start_hovering")),
+        duration=number("duration", _run_value(params, "duration"), minimum=0.0, unit="s"),
+        start_subscribers=integer("start_subscribers", _run_value(params, "start_subscribers"), minimum=0),
     )
 
 

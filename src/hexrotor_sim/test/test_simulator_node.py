@@ -15,8 +15,8 @@ import time
 from typing import Any, Callable
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 import pytest
+from scipy.spatial.transform import Rotation
 
 from conftest import NodeRig
 
@@ -25,6 +25,7 @@ rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from hexrotor_control.model.airframe import load_airframe
+from hexrotor_control.model.geometry import level_attitude  # noqa: E402
 from hexrotor_control.model.params import (
     airframe_path,
     config_dir,
@@ -45,7 +46,6 @@ from hexrotor_sim.sim_config import (  # noqa: E402
     run_config_from_params,
 )
 from hexrotor_sim.simulator_node import SimulatorNode, rotor_command_from_msg  # noqa: E402
-from hexrotor_control.model.geometry import level_attitude  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rcl_interfaces.msg import Log  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402

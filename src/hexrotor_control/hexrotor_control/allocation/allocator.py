@@ -24,13 +24,16 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from hexrotor_control.allocation.methods import EXACT, METHODS, PRIORITIZED
+from hexrotor_control.allocation.methods import EXACT, PRIORITIZED, SOLVERS
 from hexrotor_control.allocation.model import (
     SATURATION_TOL,
     EffectivenessModel,
     RotorSet,
 )
 from hexrotor_control.model.airframe import Airframe
+
+# "auto": exact when within limits, else prioritized (the allocator node's allocation.method)
+METHOD_NAMES: tuple[str, ...] = ("auto", *SOLVERS)
 
 
 @dataclass(frozen=True)
@@ -86,8 +89,8 @@ class Allocator:
         demanded = np.asarray(wrench, dtype=float).reshape(-1)
         if demanded.size != 6 or not np.all(np.isfinite(demanded)):
             raise ValueError("wrench: expected 6 finite numbers [fx fy fz tx ty tz]")
-        if method not in ("auto", *METHODS):
-            raise ValueError(f"method: expected one of auto, {', '.join(METHODS)}; got {method!r}")
+        if method not in METHOD_NAMES:
+            raise ValueError(f"method: expected one of {', '.join(METHOD_NAMES)}; got {method!r}")
         rotors = self.model.rotor_set(failed)
         up_vector = _up_direction(up, demanded[:3])
         if method in ("auto", "exact"):
@@ -100,7 +103,7 @@ class Allocator:
                 used = PRIORITIZED.name
                 feasible = self.model.reproduces(commands, demanded)
         else:
-            commands, used = METHODS[method].solve(self.model, demanded, up_vector, rotors), method
+            commands, used = SOLVERS[method].solve(self.model, demanded, up_vector, rotors), method
             feasible = self.model.reproduces(commands, demanded)
         return AllocationResult(
             commands=commands,
@@ -129,24 +132,3 @@ def _up_direction(up: Sequence[float] | np.ndarray | None, force: np.ndarray) ->
     if vector.size != 3 or not np.isfinite(norm) or norm < 1e-12:
         raise ValueError("up: expected a non-zero 3-vector (body axes)")
     return vector / norm
-
-
-_ALLOCATORS: dict[int, tuple[Airframe, Allocator]] = {}
-
-
-def allocate(
-    airframe: Airframe,
-    wrench: Sequence[float] | np.ndarray,
-    *,
-    up: Sequence[float] | np.ndarray | None = None,
-    failed: Iterable[int] = (),
-    method: str = "auto",
-) -> AllocationResult:
-    """One-shot :meth:`Allocator.allocate` (the allocator of ``airframe`` is cached)."""
-    entry = _ALLOCATORS.get(id(airframe))
-    if entry is None or entry[0] is not airframe:
-        if len(_ALLOCATORS) > 32:
-            _ALLOCATORS.clear()
-        entry = (airframe, Allocator(airframe))
-        _ALLOCATORS[id(airframe)] = entry
-    return entry[1].allocate(wrench, up=up, failed=failed, method=method)

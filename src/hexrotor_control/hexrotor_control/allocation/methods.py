@@ -186,4 +186,4 @@ EXACT = ExactAllocation()
 PRIORITIZED = PrioritizedAllocation(EXACT)
 
 
-METHODS: dict[str, AllocationMethod] = {EXACT.name: EXACT, PRIORITIZED.name: PRIORITIZED}
+SOLVERS: dict[str, AllocationMethod] = {EXACT.name: EXACT, PRIORITIZED.name: PRIORITIZED}

@@ -1,14 +1,13 @@
 """The allocator's settings: validated from the node's flattened parameters (config/allocator.yaml)."""
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
 
-METHODS = ("auto", "exact", "prioritized")
-
+from hexrotor_control.allocation.allocator import METHOD_NAMES
+from hexrotor_control.model.validators import choice, frame_id, number
 
 UP_SOURCES = ("weight", "force")
 
@@ -38,30 +37,6 @@ class AllocatorSettings:
     body_frame: str = "base_link"
 
 
-def _choice(params: Mapping[str, Any], name: str, choices: tuple[str, ...]) -> str:
-    value = params[name]
-    if not isinstance(value, str) or value not in choices:
-        raise ValueError(f"{name}: expected one of {', '.join(choices)}; got {value!r}")
-    return value
-
-
-def _positive(params: Mapping[str, Any], name: str, unit: str) -> float:
-    value = params[name]
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{name}: expected a number ({unit}); got {value!r}")
-    value = float(value)
-    if not math.isfinite(value) or value <= 0.0:
-        raise ValueError(f"{name}: must be a positive finite number ({unit}); got {value!r}")
-    return value
-
-
-def _frame(params: Mapping[str, Any], name: str) -> str:
-    value = params[name]
-    if not isinstance(value, str) or not value.strip():
-        raise ValueError(f"{name}: expected a non-empty frame id; got {value!r}")
-    return value
-
-
 def parse_failed_rotors(value: Any, rotor_count: int) -> tuple[int, ...]:
     """1-based rotor numbers ([0] or [] = none) -> sorted 0-based indices; at least one works."""
     items = [value] if isinstance(value, (int, float)) and not isinstance(value, bool) else value
@@ -89,12 +64,12 @@ def settings_from_params(params: Mapping[str, Any], rotor_count: int) -> Allocat
     if missing:
         raise ValueError(f"missing parameter(s): {', '.join(missing)}")
     return AllocatorSettings(
-        method=_choice(params, "allocation.method", METHODS),
-        up_source=_choice(params, "allocation.up_source", UP_SOURCES),
+        method=choice("allocation.method", params["allocation.method"], METHOD_NAMES),
+        up_source=choice("allocation.up_source", params["allocation.up_source"], UP_SOURCES),
         failed_rotors=parse_failed_rotors(params["failed_rotors"], rotor_count),
-        odom_timeout=_positive(params, "odom_timeout", "s"),
-        wrench_timeout=_positive(params, "wrench_timeout", "s"),
-        failsafe_rate=_positive(params, "failsafe_rate", "Hz"),
-        world_frame=_frame(params, "world_frame"),
-        body_frame=_frame(params, "body_frame"),
+        odom_timeout=number("odom_timeout", params["odom_timeout"], minimum=0.0, exclusive=True, unit="s"),
+        wrench_timeout=number("wrench_timeout", params["wrench_timeout"], minimum=0.0, exclusive=True, unit="s"),
+        failsafe_rate=number("failsafe_rate", params["failsafe_rate"], minimum=0.0, exclusive=True, unit="Hz"),
+        world_frame=frame_id("world_frame", params["world_frame"]),
+        body_frame=frame_id("body_frame", params["body_frame"]),
     )

@@ -8,56 +8,56 @@ from typing import Any, Mapping
 import numpy as np
 
 from hexrotor_control.control.laws import AttitudeGains, PositionGains
+from hexrotor_control.model.validators import ParameterError, choice, number, numbers
 
-# ---------------------------------------------------------------- parameters
-# name -> (lower bound, bound is exclusive, 3-vector allowed, kind)
-_RULES: dict[str, tuple[float, bool, bool, str]] = {
-    "damping_ratio": (0.0, False, False, "number"),
-    "natural_frequency": (0.0, True, False, "number"),
-    "integral_gain": (0.0, False, False, "number"),
-    "integral_limit": (0.0, False, False, "number"),
-    "rate_gain": (0.0, True, True, "number"),  # d > 0: eq. 58 divides by it
-    "attitude_gain": (0.0, False, True, "number"),
-    "slew.max_rate": (0.0, True, False, "number"),
-    "slew.max_acceleration": (0.0, True, False, "number"),
+ODOM_TIMEOUT_DEFAULT = 0.5  # s
+REFERENCE_MODES = ("step", "slew")
+
+# gain/limit name -> (lower bound, bound is exclusive, a body-axes 3-vector allowed)
+_RULES: dict[str, tuple[float, bool, bool]] = {
+    "damping_ratio": (0.0, False, False),
+    "natural_frequency": (0.0, True, False),
+    "integral_gain": (0.0, False, False),
+    "integral_limit": (0.0, False, False),
+    "rate_gain": (0.0, True, True),  # d > 0: eq. 58 divides by it
+    "attitude_gain": (0.0, False, True),
+    "slew.max_rate": (0.0, True, False),
+    "slew.max_acceleration": (0.0, True, False),
 }
-
-
 PARAMETER_NAMES: tuple[str, ...] = tuple(_RULES)
 
 
-def validate_gain(name: str, value: Any) -> float | bool | np.ndarray:
-    """Check one controller parameter (e.g. a live ROS parameter change); ValueError names it.
+def validate_gain(name: str, value: Any) -> float | np.ndarray:
+    """Check one controller gain or slew limit (e.g. a live ROS parameter change); ValueError names it.
 
     Numbers must be finite and within bounds (d, c, rates > 0; xi, e, k_i, limits >= 0);
     ``rate_gain`` and ``attitude_gain`` may be 3-vectors (body axes).
     """
     if name not in _RULES:
-        raise ValueError(f"{name}: unknown controller parameter (known: {', '.join(PARAMETER_NAMES)})")
-    low, exclusive, vector_ok, kind = _RULES[name]
-    if kind == "bool":
-        if not isinstance(value, (bool, np.bool_)):
-            raise ValueError(f"{name}: expected true or false, got {value!r}")
-        return bool(value)
-    if isinstance(value, (bool, np.bool_, str)):
-        raise ValueError(f"{name}: expected a number, got {value!r}")
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a number, got {value!r}") from None
-    if array.ndim == 0:
-        pass
-    elif vector_ok and array.shape == (3,):
-        pass
-    else:
-        shape = "a number or 3 numbers" if vector_ok else "a number"
-        raise ValueError(f"{name}: expected {shape}, got {value!r}")
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name}: must be finite, got {value!r}")
-    if np.any(array <= low) if exclusive else np.any(array < low):
-        relation = ">" if exclusive else ">="
-        raise ValueError(f"{name}: must be {relation} {low:g}, got {value!r}")
-    return float(array) if array.ndim == 0 else array.copy()
+        raise ParameterError(f"{name}: unknown controller parameter (known: {', '.join(PARAMETER_NAMES)})")
+    low, exclusive, vector_ok = _RULES[name]
+    if vector_ok and not np.isscalar(value) and not isinstance(value, (str, bytes)):
+        vector = numbers(name, value, 3)
+        for axis, component in zip("xyz", vector):
+            number(f"{name} ({axis})", float(component), minimum=low, exclusive=exclusive)
+        return vector
+    return number(name, value, minimum=low, exclusive=exclusive)
+
+
+def check_parameter(name: str, value: Any) -> Any:
+    """Validate one controller-node parameter; ValueError with the reason. Unknown names pass."""
+    if name in PARAMETER_NAMES:
+        return validate_gain(name, value)
+    if name == "odom_timeout":
+        return number(name, value, minimum=0.0, exclusive=True, unit="s")
+    if name == "reference.mode":
+        return choice(name, value, REFERENCE_MODES)
+    return value
+
+
+def reference_mode(params: Mapping[str, Any]) -> str:
+    """The attitude reference mode, ``reference.mode``: ``slew`` (default) or ``step``."""
+    return check_parameter("reference.mode", params.get("reference.mode", "slew"))
 
 
 def _pick(params: Mapping[str, Any], name: str, default: Any) -> Any:

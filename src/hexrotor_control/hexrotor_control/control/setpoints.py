@@ -2,49 +2,18 @@
 from __future__ import annotations
 
 import bisect
-import math
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
 from hexrotor_control.control.laws import AttitudeReference, PositionReference
-from hexrotor_control.control.parameters import PARAMETER_NAMES, validate_gain
+from hexrotor_control.control.parameters import check_parameter
 from hexrotor_control.control.slew import AttitudeSlew, SlewLimits
 from hexrotor_control.model.geometry import level_attitude, level_yaw
 from hexrotor_control.model.state import VehicleState
 
 HOLD, POSE, TRAJECTORY = "hold", "pose", "trajectory"  # Reference.kind
-
-
-
-ODOM_TIMEOUT_DEFAULT = 0.5  # s
-
-
-REFERENCE_MODES = ("step", "slew")
-
-
-# ---------------------------------------------------------------- parameters (no rclpy)
-def check_parameter(name: str, value: Any) -> Any:
-    """Validate one controller-node parameter; ValueError with the reason. Unknown names pass."""
-    if name in PARAMETER_NAMES:
-        return validate_gain(name, value)
-    if name == "odom_timeout":
-        if isinstance(value, (bool, str)) or not isinstance(value, (int, float)):
-            raise ValueError(f"odom_timeout: expected a number of seconds, got {value!r}")
-        if not (math.isfinite(value) and value > 0.0):
-            raise ValueError(f"odom_timeout: must be finite and > 0 s, got {value!r}")
-        return float(value)
-    if name == "reference.mode":
-        if value not in REFERENCE_MODES:
-            raise ValueError(f"reference.mode: expected one of {', '.join(REFERENCE_MODES)}, got {value!r}")
-        return value
-    return value
-
-
-def reference_mode(params: Mapping[str, Any]) -> str:
-    """The attitude reference mode, ``reference.mode``: ``slew`` (default) or ``step``."""
-    return check_parameter("reference.mode", params.get("reference.mode", "slew"))
 
 
 # ---------------------------------------------------------------- setpoints (no rclpy)

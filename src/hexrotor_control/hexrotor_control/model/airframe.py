@@ -16,13 +16,23 @@ import numpy as np
 
 from hexrotor_control.model.effectiveness import effectiveness_matrix
 from hexrotor_control.model.params import read_params_file
+from hexrotor_control.model.validators import ParameterError, number, numbers
 
 RotorKind = Literal["fixed_pitch", "variable_pitch"]
 ROTOR_KINDS: tuple[str, ...] = ("fixed_pitch", "variable_pitch")
 PREFIX = "airframe."
+DEFAULT_GRAVITY = 9.81  # m/s^2, when the file gives none
+# Every key of an airframe file (under ``airframe.``). Required: all but ``name``, ``gravity``,
+# ``safe_command`` (default: command_min clipped to 0), ``rotor_inertia`` and ``torque_offset``
+# (default 0); ``fixed_speed`` only for variable pitch. Nodes declare exactly these.
+KEYS: tuple[str, ...] = (
+    "name", "rotor_kind", "mass", "gravity", "inertia", "rotor_positions", "rotor_axes", "rotor_spins",
+    "thrust_coefficient", "torque_coefficient", "command_min", "command_max", "safe_command",
+    "motor_time_constant", "rotor_inertia", "torque_offset", "fixed_speed",
+)
 
 
-class AirframeError(ValueError):
+class AirframeError(ParameterError):
     """An airframe description that is malformed; the message names the field."""
 
 
@@ -74,33 +84,27 @@ def _vector(params: Mapping[str, Any], key: str, length: int | None = None) -> n
     if PREFIX + key not in params:
         raise AirframeError(f"airframe.{key}: missing")
     try:
-        value = np.asarray(params[PREFIX + key], dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise AirframeError(f"airframe.{key}: expected a list of numbers") from None
-    if not np.all(np.isfinite(value)):
-        raise AirframeError(f"airframe.{key}: contains NaN or Inf")
-    if length is not None and value.size != length:
-        raise AirframeError(f"airframe.{key}: expected {length} numbers, got {value.size}")
-    return value
+        return numbers(PREFIX + key, params[PREFIX + key], length)
+    except ParameterError as exc:
+        raise AirframeError(str(exc)) from None
 
 
-def _scalar(params: Mapping[str, Any], key: str, default: float | None = None) -> float:
+def _scalar(params: Mapping[str, Any], key: str, default: float | None = None, **bounds: Any) -> float:
     if PREFIX + key not in params:
         if default is None:
             raise AirframeError(f"airframe.{key}: missing")
         return float(default)
     try:
-        value = float(params[PREFIX + key])
-    except (TypeError, ValueError):
-        raise AirframeError(f"airframe.{key}: expected a number") from None
-    if not np.isfinite(value):
-        raise AirframeError(f"airframe.{key}: is NaN or Inf")
-    return value
+        return number(PREFIX + key, params[PREFIX + key], **bounds)
+    except ParameterError as exc:
+        raise AirframeError(str(exc)) from None
 
 
 def airframe_from_params(params: Mapping[str, Any]) -> Airframe:
     """Build an :class:`Airframe` from flattened ``airframe.*`` parameters."""
-    kind = str(params.get(PREFIX + "rotor_kind", ""))
+    if PREFIX + "rotor_kind" not in params:
+        raise AirframeError("airframe.rotor_kind: missing")
+    kind = str(params[PREFIX + "rotor_kind"])
     if kind not in ROTOR_KINDS:
         raise AirframeError(f"airframe.rotor_kind: expected one of {ROTOR_KINDS}, got {kind!r}")
     spins = _vector(params, "rotor_spins")
@@ -120,9 +124,7 @@ def airframe_from_params(params: Mapping[str, Any]) -> Airframe:
         raise AirframeError("airframe.inertia: must be symmetric")
     if np.any(np.linalg.eigvalsh(inertia) <= 0.0):
         raise AirframeError("airframe.inertia: must be positive definite")
-    mass = _scalar(params, "mass")
-    if mass <= 0.0:
-        raise AirframeError(f"airframe.mass: must be positive, got {mass}")
+    mass = _scalar(params, "mass", minimum=0.0, exclusive=True, unit="kg")
     command_min = _vector(params, "command_min", count)
     command_max = _vector(params, "command_max", count)
     if np.any(command_min >= command_max):
@@ -131,35 +133,30 @@ def airframe_from_params(params: Mapping[str, Any]) -> Airframe:
         raise AirframeError("airframe.command_min: a fixed-pitch rotor speed cannot be negative")
     safe_default = np.clip(np.zeros(count), command_min, command_max)
     safe = _vector(params, "safe_command", count) if PREFIX + "safe_command" in params else safe_default
-    for key in ("thrust_coefficient", "torque_coefficient"):
-        if _scalar(params, key) <= 0.0:
-            raise AirframeError(f"airframe.{key}: must be positive")
-    for key in ("motor_time_constant", "rotor_inertia", "torque_offset"):
-        if _scalar(params, key, 0.0) < 0.0:
-            raise AirframeError(f"airframe.{key}: cannot be negative")
-    if _scalar(params, "gravity", 9.81) <= 0.0:
-        raise AirframeError("airframe.gravity: must be positive")
+    positive = {"minimum": 0.0, "exclusive": True}
+    not_negative = {"minimum": 0.0}
     if np.any(safe < command_min) or np.any(safe > command_max):
         raise AirframeError("airframe.safe_command: must lie within airframe.command_min..command_max")
-    if kind == "variable_pitch" and _scalar(params, "fixed_speed", 0.0) <= 0.0:
-        raise AirframeError("airframe.fixed_speed: a variable-pitch rotor needs a positive fixed speed")
+    if kind == "variable_pitch" and PREFIX + "fixed_speed" not in params:
+        raise AirframeError("airframe.fixed_speed: missing (a variable-pitch rotor turns at a fixed speed, rad/s)")
     airframe = Airframe(
         name=str(params.get(PREFIX + "name", "unnamed")),
         mass=mass,
-        gravity=_scalar(params, "gravity", 9.81),
+        gravity=_scalar(params, "gravity", DEFAULT_GRAVITY, **positive, unit="m/s^2"),
         inertia=inertia,
         rotor_kind=kind,  # type: ignore[arg-type]
         positions=positions,
         axes=axes,
         spins=spins,
-        thrust_coefficient=_scalar(params, "thrust_coefficient"),
-        torque_coefficient=_scalar(params, "torque_coefficient"),
+        thrust_coefficient=_scalar(params, "thrust_coefficient", **positive),
+        torque_coefficient=_scalar(params, "torque_coefficient", **positive),
         command_min=command_min,
         command_max=command_max,
-        motor_time_constant=_scalar(params, "motor_time_constant", 0.0),
-        rotor_inertia=_scalar(params, "rotor_inertia", 0.0),
-        torque_offset=_scalar(params, "torque_offset", 0.0),
-        fixed_speed=_scalar(params, "fixed_speed", 0.0),
+        motor_time_constant=_scalar(params, "motor_time_constant", **not_negative, unit="s"),
+        rotor_inertia=_scalar(params, "rotor_inertia", 0.0, **not_negative, unit="kg m^2"),
+        torque_offset=_scalar(params, "torque_offset", 0.0, **not_negative, unit="N m"),
+        fixed_speed=_scalar(params, "fixed_speed", 0.0, **(positive if kind == "variable_pitch" else not_negative),
+                            unit="rad/s"),
         safe_command=safe,
     )
     _check_full_rank(airframe)

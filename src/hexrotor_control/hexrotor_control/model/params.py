@@ -7,10 +7,23 @@ Nested mappings are flattened to the dotted names ROS 2 itself gives them
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
+
+
+class _ParamsLoader(yaml.SafeLoader):
+    """YAML as ROS 2's parameter-file parser reads it: ``5e-05`` is a float (YAML 1.2), not the
+    string PyYAML's YAML 1.1 rules make of an exponent without a dot."""
+
+
+_ParamsLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
 
 
 class ParamsFileError(ValueError):
@@ -37,7 +50,7 @@ def read_params_file(path: str | Path, node_name: str | None = None) -> dict[str
     """
     path = Path(path)
     try:
-        document = yaml.safe_load(path.read_text())
+        document = yaml.load(path.read_text(), Loader=_ParamsLoader)
     except FileNotFoundError:
         raise ParamsFileError(f"{path}: no such parameter file") from None
     except yaml.YAMLError as exc:

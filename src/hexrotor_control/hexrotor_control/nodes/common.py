@@ -15,6 +15,7 @@ from typing import Any, Callable, Mapping
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import (
     QoSDurabilityPolicy,
     QoSHistoryPolicy,
@@ -23,7 +24,8 @@ from rclpy.qos import (
 )
 from rclpy.signals import SignalHandlerOptions
 
-from hexrotor_control.model.airframe import Airframe, airframe_from_params
+from hexrotor_control.model.airframe import KEYS as AIRFRAME_KEYS
+from hexrotor_control.model.airframe import PREFIX, Airframe, airframe_from_params
 from hexrotor_control.model.params import (
     config_dir,
     default_airframe_path,
@@ -68,21 +70,25 @@ def declare_from_defaults(node: Node, defaults: Mapping[str, Any]) -> dict[str, 
             for name, default in defaults.items()}
 
 
-# Keys an airframe may have beyond those of the default (fixed-pitch) airframe file.
-_OPTIONAL_AIRFRAME_DEFAULTS: dict[str, Any] = {
-    "airframe.torque_offset": 0.0,
-    "airframe.fixed_speed": 0.0,
-    "airframe.rotor_inertia": 0.0,
-    "airframe.motor_time_constant": 0.0,
-}
-
-
 def declare_airframe(node: Node) -> Airframe:
-    """Declare ``airframe.*`` (defaults: the default airframe file) and build the Airframe."""
-    defaults = dict(_OPTIONAL_AIRFRAME_DEFAULTS)
-    defaults.update((k, v) for k, v in read_params_file(default_airframe_path()).items()
-                    if k.startswith("airframe."))
-    return airframe_from_params(declare_from_defaults(node, defaults))
+    """Declare ``airframe.*`` and build the Airframe from exactly one airframe file's values.
+
+    The node's ``airframe.*`` parameters (from ``--params-file`` / ``-p``) are taken as a whole:
+    a missing required key is an error naming it — the default airframe is never layered under
+    them. With no ``airframe.*`` parameter at all the node flies the default airframe file
+    (``config/airframes/paper_hexrotor.yaml``), read by the same loader the tools use; its values
+    are then set on the node, so ``ros2 param get`` shows what is flown.
+    """
+    descriptor = ParameterDescriptor(dynamic_typing=True)
+    names = [PREFIX + key for key in AIRFRAME_KEYS]
+    given = {name: node.declare_parameter(name, None, descriptor).value for name in names}
+    given = {name: value for name, value in given.items() if value is not None}
+    if given:
+        return airframe_from_params(given)
+    defaults = {k: v for k, v in read_params_file(default_airframe_path()).items() if k.startswith(PREFIX)}
+    airframe = airframe_from_params(defaults)
+    node.set_parameters([Parameter(name, value=value) for name, value in defaults.items() if name in names])
+    return airframe
 
 
 def node_main(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:

@@ -36,12 +36,8 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from hexrotor_control.control.setpoints import (
-    ODOM_TIMEOUT_DEFAULT,
-    Reference,
-    SetpointTracker,
-    check_parameter,
-)
+from hexrotor_control.control.parameters import ODOM_TIMEOUT_DEFAULT, check_parameter
+from hexrotor_control.control.setpoints import Reference, SetpointTracker
 from hexrotor_control.control.watchdog import ArrivalWatchdog, steady_now
 from hexrotor_control.model.geometry import reference_plane_normal
 from hexrotor_control.model.state import VehicleState
