@@ -26,7 +26,8 @@ for package in ("hexrotor_control", "hexrotor_sim"):  # run from a checkout with
 import numpy as np  # noqa: E402
 from hexrotor_control.model.airframe import load_airframe
 from hexrotor_control.model.params import default_airframe_path
-from hexrotor_sim.dynamics import GroundConfig, GustConfig, SimulationConfig, Simulator  # noqa: E402
+from hexrotor_sim.dynamics import Simulator  # noqa: E402
+from hexrotor_sim.sim_config import GroundConfig, GustConfig, SimulationConfig  # noqa: E402
 
 HOVER = 532.475  # rad/s
 

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 from hexrotor_bringup.analysis import linear_theory as lt
+from hexrotor_bringup.analysis.metrics import all_pole_step
 
 
 def test_translational_without_lag_is_table3() -> None:
@@ -50,5 +51,5 @@ def test_overdamped_dominant_pair() -> None:
 
 def test_step_response_unit_dc_gain() -> None:
     t = np.linspace(0.0, 40.0, 401)
-    y = lt.step_response(lt.attitude_polynomial(1.2566, 6.2832, 0.1), t)
+    y = all_pole_step(lt.attitude_polynomial(1.2566, 6.2832, 0.1), t)
     assert y[0] == pytest.approx(0.0) and y[-1] == pytest.approx(1.0, abs=1e-3)

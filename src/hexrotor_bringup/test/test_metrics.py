@@ -68,7 +68,7 @@ def test_classical_estimator_exact_on_second_order(zeta: float, wn: float) -> No
 def test_fit_recovers_dominant_pair_of_lagged_loop(loop: linear_theory.LoopTheory) -> None:
     """The 3rd-order loops with the 0.1 s lag: zeta within +-0.005, omega_n within 1 %."""
     t = np.linspace(0.0, 25.0, 2501)
-    y = linear_theory.step_response(loop.polynomial, t)
+    y = metrics.all_pole_step(loop.polynomial, t)
     fit = metrics.fit_second_order(t, y)
     assert abs(fit.damping_ratio - loop.damping_ratio) < 0.005
     assert abs(fit.natural_frequency / loop.natural_frequency - 1.0) < 0.01
@@ -84,7 +84,7 @@ def test_classical_estimator_is_biased_by_the_lag() -> None:
     """Overshoot/peak-time readings of the lagged attitude loop: ~0.225 / 1.94, not 0.217 / 2.08."""
     loop = linear_theory.attitude_loop()
     t = np.linspace(0.0, 25.0, 25001)
-    m = metrics.step_metrics(t, linear_theory.step_response(loop.polynomial, t))
+    m = metrics.step_metrics(t, metrics.all_pole_step(loop.polynomial, t))
     z, w = metrics.second_order_from_peak(m.overshoot, m.peak_time)
     assert z == pytest.approx(0.2251, abs=1e-3) and w == pytest.approx(1.944, abs=2e-3)
     assert m.overshoot == pytest.approx(0.484, abs=1e-3)
@@ -92,5 +92,5 @@ def test_classical_estimator_is_biased_by_the_lag() -> None:
 
 def test_model_step_matches_theory() -> None:
     t = np.linspace(0.0, 10.0, 501)
-    np.testing.assert_allclose(metrics.model_step(t, 0.4, 1.3), second_order(t, 0.4, 1.3), atol=1e-9)
-    np.testing.assert_allclose(metrics.model_step(t[1:], 0.4, 1.3), second_order(t[1:], 0.4, 1.3), atol=1e-9)
+    np.testing.assert_allclose(metrics.all_pole_step([1.0, 2 * 0.4 * 1.3, 1.3**2], t), second_order(t, 0.4, 1.3), atol=1e-9)
+    np.testing.assert_allclose(metrics.all_pole_step([1.0, 2 * 0.4 * 1.3, 1.3**2], t[1:]), second_order(t[1:], 0.4, 1.3), atol=1e-9)

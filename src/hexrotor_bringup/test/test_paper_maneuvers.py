@@ -71,7 +71,7 @@ def test_attitude_step_bidirectional_airframe_converges_without_infeasibility() 
 
 
 def test_attitude_step_plain_clipped_inverse_loses_the_vehicle() -> None:
-    # Sec. VIII.C on one-directional rotors with eq. 43 and thrust clipped at zero (DESIGN.md)
+    # Sec. VIII.C on one-directional rotors with eq. 43 and thrust clipped at zero (docs/paper-notes.md)
     _, trace, target = _fly("paper_hexrotor", attitude_step_target, allocation_method="exact")
     assert np.degrees(attitude_error_angle(trace["attitude"], target)[-1]) > 10.0
     assert np.max(np.linalg.norm(trace["position"] - START, axis=1)) > 2.0

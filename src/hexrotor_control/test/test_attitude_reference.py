@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-from hexrotor_control.control.laws import body_rates_from_quaternion
 from hexrotor_control.control.parameters import validate_gain
 from hexrotor_control.control.slew import (
     AttitudeSlew,
@@ -18,7 +17,7 @@ from hexrotor_control.model import geometry
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
-from support import unit_quaternions
+from support import body_rates_from_quaternion, unit_quaternions
 
 SETTINGS = settings(deadline=None, derandomize=True, max_examples=40)
 H = 1e-4  # finite-difference step, s

@@ -17,16 +17,10 @@ from hexrotor_control.control.laws import (
     PositionController,
     PositionGains,
     PositionReference,
-    attitude_lyapunov,
-    body_rates_from_quaternion,
     mismatch_quaternion,
-    quaternion_rate,
-    quaternion_second_rate,
-    reference_from_quaternion_trajectory,
 )
 from hexrotor_control.control.parameters import (
     attitude_gains_from_params,
-    load_control_params,
     position_gains_from_params,
     validate_gain,
 )
@@ -41,7 +35,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
-from support import unit_quaternions
+from support import (
+    attitude_lyapunov,
+    body_rates_from_quaternion,
+    control_params,
+    quaternion_rate,
+    quaternion_second_rate,
+    reference_from_quaternion_trajectory,
+    unit_quaternions,
+)
 
 SETTINGS = settings(deadline=None, derandomize=True, max_examples=40)
 MASS, G = 5.006, 9.81
@@ -130,7 +132,7 @@ def test_integral_term_removes_mass_mismatch_offset() -> None:
     assert abs(x[2]) < 1e-3 * abs(offset)
 
 
-def test_integral_anti_windup_clamp_and_freeze() -> None:
+def test_integral_anti_windup_clamp() -> None:
     gains = PositionGains(integral_gain=2.0, integral_limit=1.0)
     ctrl = PositionController(MASS, G, gains)
     far = VehicleState(position=np.array([10.0, 0.0, 0.0]))
@@ -139,12 +141,11 @@ def test_integral_anti_windup_clamp_and_freeze() -> None:
     assert ctrl.integral[0] == pytest.approx(1.0 / 2.0)  # |k_i I| <= limit
     assert cmd.integral_force[0] == pytest.approx(-MASS * 1.0)
     ctrl.reset()
-    ctrl.update(0.0, far, PositionReference())
-    ctrl.update(0.1, far, PositionReference(), saturated=True)
-    assert ctrl.integral[0] == 0.0  # frozen while saturated
+    assert ctrl.integral[0] == 0.0
     near = VehicleState(position=np.array([1.0, 0.0, 0.0]))
+    ctrl.update(0.1, near, PositionReference())
     ctrl.update(0.2, near, PositionReference())
-    assert ctrl.integral[0] == pytest.approx(0.1)  # then integrates again
+    assert ctrl.integral[0] == pytest.approx(0.1)  # integrates again after a reset
     ctrl.update(2.0, near, PositionReference())  # a 1.8 s gap is not integrated
     assert ctrl.integral[0] == pytest.approx(0.1)
 
@@ -311,7 +312,7 @@ def test_attitude_feedforward_tracks_slew() -> None:
 
 
 def test_step_without_slew_overshoots_about_48_percent_with_lag() -> None:
-    """Sec. VIII.C step fed straight to eq. 58 with the motor lag: ~48 % overshoot (cf. DESIGN.md ~47 %)."""
+    """Sec. VIII.C step fed straight to eq. 58 with the motor lag: ~48 % overshoot (docs/paper-notes.md, Sec. VIII.C)."""
     q_start = geometry.level_attitude(0.0)
     step = Rotation.from_euler("XYZ", [math.pi / 8, 0, math.pi / 4])
     target = (Rotation.from_quat(q_start) * step).as_quat()
@@ -382,8 +383,8 @@ def test_eq71_paper_scalar_first_input() -> None:
 
 # ---------------------------------------------------------------- gains
 def test_shipped_config_has_table3_defaults() -> None:
-    pos = load_control_params("position_controller")
-    att = load_control_params("attitude_controller")
+    pos = control_params("position_controller")
+    att = control_params("attitude_controller")
     pg, ag, sl = position_gains_from_params(pos), attitude_gains_from_params(att), slew_limits_from_params(att)
     assert pg == PositionGains()
     assert pg.damping_ratio == 0.7 and pg.natural_frequency == pytest.approx(2 * math.pi * 0.2)

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
+from support import control_params
 
 from conftest import NodeRig, wait_for
 
@@ -30,7 +31,6 @@ from hexrotor_control.control.laws import (
 )
 from hexrotor_control.control.parameters import (
     attitude_gains_from_params,
-    load_control_params,
     position_gains_from_params,
 )
 from hexrotor_control.control.setpoints import AttitudeShaper, SetpointTracker
@@ -70,11 +70,11 @@ ROSOUT_QOS = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE,
 
 
 def position_gains() -> PositionGains:
-    return position_gains_from_params(load_control_params("position_controller"))
+    return position_gains_from_params(control_params("position_controller"))
 
 
 def attitude_gains() -> AttitudeGains:
-    return attitude_gains_from_params(load_control_params("attitude_controller"))
+    return attitude_gains_from_params(control_params("attitude_controller"))
 
 
 def tilted(yaw: float, roll: float = 0.2, pitch: float = -0.1) -> np.ndarray:
@@ -228,7 +228,7 @@ def test_torque_cmd_is_the_core_output_in_step_mode(rig: Rig) -> None:
 
 def test_slew_mode_is_the_config_default_and_feeds_forward_the_slew(rig: Rig) -> None:
     node = rig.add(AttitudeControllerNode)
-    assert node.get_parameter("reference.mode").value == load_control_params("attitude_controller")["reference.mode"]
+    assert node.get_parameter("reference.mode").value == control_params("attitude_controller")["reference.mode"]
     assert node.shaper.mode == "slew"
     q0, w0 = tilted(0.2), np.array([0.1, 0.0, -0.1])
     controller = AttitudeController.from_airframe(AIRFRAME, attitude_gains())

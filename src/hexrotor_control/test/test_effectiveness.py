@@ -1,6 +1,6 @@
 """The forward model against the paper's closed forms (eq. 8-9, 14-15, 24-29, 39-43, 49).
 
-Sign conventions (DESIGN.md): spins sigma = (+1, -1, +1, -1, +1, -1), reaction torque on the
+Sign conventions (docs/paper-notes.md): spins sigma = (+1, -1, +1, -1, +1, -1), reaction torque on the
 body -sigma_i tau_i n_i; l = sqrt(2) a (distance of a rotor from its pair's thrust-axis line).
 """
 from __future__ import annotations
@@ -16,14 +16,11 @@ from hexrotor_control.model.effectiveness import (
     constant_wrench,
     effectiveness_matrix,
     reaction_matrix,
-    rotor_angular_momentum,
-    rotor_thrusts,
+    rotor_momentum_map,
 )
 from hexrotor_control.model.geometry import (
     ORTHOGONAL_DISK_PLANE_ANGLE,
     REFERENCE_NORMAL,
-    alpha_closed_form,
-    beta_closed_form,
     disk_plane_angle,
     edge_centred_orthogonal,
     face_centred_type1,
@@ -37,6 +34,17 @@ AIRFRAMES = Path(__file__).resolve().parents[3] / "config" / "airframes"
 A = 0.3  # arm a, m (eq. 6)
 L = np.sqrt(2.0) * A  # l of eq. 19-43
 
+
+
+
+def alpha_closed_form(phi: float) -> float:
+    """eq. 14: alpha = arccos(-1/2 sin^2 phi + cos^2 phi)."""
+    return float(np.arccos(-0.5 * np.sin(phi) ** 2 + np.cos(phi) ** 2))
+
+
+def beta_closed_form(phi: float) -> float:
+    """eq. 15: beta = pi - arccos(1/2 cos^2 phi - sin^2 phi)."""
+    return float(np.pi - np.arccos(0.5 * np.cos(phi) ** 2 - np.sin(phi) ** 2))
 
 @pytest.fixture(scope="module")
 def fixed_pitch() -> Airframe:
@@ -97,7 +105,7 @@ def test_reaction_torque_eq24_is_signed_by_spin(variable_pitch: Airframe) -> Non
 
 def test_eq8_and_eq9_with_signed_reaction_torque(fixed_pitch: Airframe) -> None:
     speeds = np.array([500.0, 520.0, 540.0, 560.0, 580.0, 600.0])
-    f = rotor_thrusts(fixed_pitch, speeds)
+    f = fixed_pitch.thrust_coefficient * speeds**2  # eq. 35
     tau = fixed_pitch.torque_coefficient * speeds**2 * fixed_pitch.spins  # signed, eq. 37
     force = [f[1] + f[4], f[0] + f[3], f[2] + f[5]]  # eq. 8
     torque = [  # eq. 9 with tau_i -> sigma_i tau_i
@@ -144,7 +152,7 @@ def test_rotor_angular_momentum_matches_eq49() -> None:
     airframe = replace(load_airframe(AIRFRAMES / "paper_hexrotor.yaml"), rotor_inertia=2e-4)
     v = np.array([500.0, 510.0, 520.0, 530.0, 540.0, 550.0])
     expected = 2e-4 * np.array([v[4] - v[1], v[0] - v[3], v[2] - v[5]])  # eq. 49
-    np.testing.assert_allclose(rotor_angular_momentum(airframe, v), expected, rtol=1e-12)
+    np.testing.assert_allclose(rotor_momentum_map(airframe) @ v, expected, rtol=1e-12)
 
 
 # ------------------------------------------------------------- Sec. II.C, generated geometry

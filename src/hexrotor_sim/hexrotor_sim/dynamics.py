@@ -39,19 +39,13 @@ import math
 
 import numpy as np
 from hexrotor_control.model.airframe import Airframe
-from hexrotor_control.model.effectiveness import ForwardModel
+from hexrotor_control.model.effectiveness import ForwardModel, rotor_momentum_map
 from hexrotor_control.model.frames import rotate_vector, world_to_body
 from hexrotor_control.model.geometry import level_attitude
 
 from hexrotor_sim.disturbances import FailureSchedule, GustModel, OdometryNoise
 from hexrotor_sim.sim_config import (
-    GroundConfig,
-    GustConfig,
-    NoiseConfig,
-    RotorFailure,
     SimulationConfig,
-    default_simulation_params,
-    simulation_config_from_params,
 )
 from hexrotor_sim.state import (
     ATTITUDE,
@@ -60,18 +54,6 @@ from hexrotor_sim.state import (
     VELOCITY,
     SimulatorState,
 )
-
-__all__ = [
-    "Simulator",
-    "SimulatorState",
-    "SimulationConfig",
-    "GroundConfig",
-    "GustConfig",
-    "NoiseConfig",
-    "RotorFailure",
-    "default_simulation_params",
-    "simulation_config_from_params",
-]
 
 
 class Simulator:
@@ -106,7 +88,7 @@ class Simulator:
         self._safe = np.clip(safe, self._command_min, self._command_max)
         self._forward = ForwardModel(airframe)  # eq. 26 / 39: w = B a(c) + B_r c^2 + w_0
         # eq. 49: h_r = J_r sum_i s_i v_i n_i = H v (body axes)
-        self._momentum_map = float(airframe.rotor_inertia) * (airframe.spins[:, None] * airframe.axes).T
+        self._momentum_map = rotor_momentum_map(airframe)  # eq. 49: h_r = H v
         self._gyroscopic = airframe.rotor_inertia > 0.0
         self._constant_momentum = self._momentum_map @ np.full(m, float(airframe.fixed_speed))
         self._wind = np.asarray(self.config.wind, dtype=float)

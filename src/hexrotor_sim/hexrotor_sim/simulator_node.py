@@ -67,6 +67,7 @@ from hexrotor_control.nodes.common import (
     declare_airframe,
     declare_from_defaults,
     node_main,
+    set_parameters_result,
 )
 from hexrotor_control.nodes.convert import (
     BODY_FRAME,
@@ -77,6 +78,7 @@ from hexrotor_control.nodes.convert import (
     wrench_to_msg,
 )
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
@@ -118,6 +120,7 @@ class SimulatorNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self.airframe = declare_airframe(self)
         params = declare_from_defaults(self, simulator_defaults())
+        self._params = params
         self.run: RunConfig = run_config_from_params(params)
         config = simulation_config_from_params(params)
         start = hover_start_state(self.airframe, config) if self.run.start_hovering else None
@@ -146,6 +149,7 @@ class SimulatorNode(Node):
             self.create_timer(self._watchdog_period(), self._on_lockstep_watchdog, clock=wall)
         self.create_timer(STATUS_PERIOD, self.publish_status, clock=wall)
 
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self._started = self.run.start_subscribers == 0
         if self._started:
             self._start()
@@ -156,6 +160,24 @@ class SimulatorNode(Node):
             f"rotors), {self.run.mode} at {1e9 / self._period_ns:g} Hz, dt {config.dt:g} s"
             + (", starting at hover" if self.run.start_hovering else "")
             + (f", for {self.run.duration:g} s" if self.run.duration_ns else ""))
+
+    # ------------------------------------------------------------------ parameters
+    def _on_set_parameters(self, parameters: list) -> SetParametersResult:
+        """Every parameter of the simulator is read at start: a live change is validated (a bad value
+        is refused with the reason, as by the other nodes) and then refused as a live change."""
+        ours = [p for p in parameters if p.name in self._params or p.name.startswith("airframe.")]
+        if not ours:
+            return set_parameters_result(True)  # e.g. use_sim_time: rclpy's own
+        merged = dict(self._params)
+        merged.update((p.name, p.value) for p in ours)
+        try:
+            run_config_from_params(merged)
+            simulation_config_from_params(merged)
+        except ValueError as exc:
+            return set_parameters_result(False, str(exc))
+        names = ", ".join(sorted(p.name for p in ours))
+        return set_parameters_result(False, f"{names}: the simulator reads its parameters at start; "
+                                            "restart it to change them")
 
     # ------------------------------------------------------------------ state
     @property

@@ -8,23 +8,23 @@ import math
 import numpy as np
 import pytest
 from hexrotor_control.model.airframe import Airframe, load_airframe
-from hexrotor_control.model.effectiveness import body_wrench, rotor_angular_momentum
+from hexrotor_control.model.effectiveness import body_wrench, rotor_momentum_map
 from hexrotor_control.model.params import (
     config_dir,
     default_airframe_path,
     read_params_file,
 )
-from hexrotor_sim.dynamics import (
+from hexrotor_sim.dynamics import Simulator
+from hexrotor_sim.sim_config import (
     GroundConfig,
     GustConfig,
     NoiseConfig,
     RotorFailure,
     SimulationConfig,
-    Simulator,
-    SimulatorState,
     default_simulation_params,
     simulation_config_from_params,
 )
+from hexrotor_sim.state import SimulatorState
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
@@ -75,8 +75,8 @@ def reference_rhs(airframe: Airframe, command: np.ndarray):
         velocity, rotation, rate, rotor = y[3:6], y[6:15].reshape(3, 3), y[15:18], y[18:]
         rotor_rate = (command - rotor) / tau
         wrench = body_wrench(airframe, rotor)
-        momentum = rotor_angular_momentum(airframe, rotor)
-        momentum_rate = rotor_angular_momentum(airframe, rotor_rate)
+        momentum = rotor_momentum_map(airframe) @ rotor
+        momentum_rate = rotor_momentum_map(airframe) @ rotor_rate
         accel = rotation @ wrench[:3] / airframe.mass - airframe.gravity * e_z
         skew = np.array([[0.0, -rate[2], rate[1]], [rate[2], 0.0, -rate[0]], [-rate[1], rate[0], 0.0]])
         rotation_rate = rotation @ skew
@@ -299,7 +299,7 @@ def test_advance_uses_equal_substeps_no_longer_than_dt(airframe):
 # --------------------------------------------------------------------------- invariants
 def kinetic_energy_and_world_momentum(airframe: Airframe, state: SimulatorState) -> tuple[float, np.ndarray]:
     rate = state.body_rate
-    body_momentum = airframe.inertia @ rate + rotor_angular_momentum(airframe, state.rotor)
+    body_momentum = airframe.inertia @ rate + rotor_momentum_map(airframe) @ state.rotor
     return 0.5 * rate @ airframe.inertia @ rate, Rotation.from_quat(state.attitude).as_matrix() @ body_momentum
 
 

@@ -33,7 +33,12 @@ from hexrotor_control.model.params import (
     read_params_file,
 )
 from hexrotor_control.nodes.common import STATUS_QOS, STREAM_QOS
-from hexrotor_control.nodes.convert import InvalidMessage, set_stamp, stamp_ns
+from hexrotor_control.nodes.convert import (
+    InvalidMessage,
+    rotor_command_from_msg,
+    set_stamp,
+    stamp_ns,
+)
 from hexrotor_sim.dynamics import Simulator  # noqa: E402
 from hexrotor_sim.sim_config import (  # noqa: E402
     NoiseConfig,
@@ -45,7 +50,7 @@ from hexrotor_sim.sim_config import (  # noqa: E402
     level_hover_commands,
     run_config_from_params,
 )
-from hexrotor_sim.simulator_node import SimulatorNode, rotor_command_from_msg  # noqa: E402
+from hexrotor_sim.simulator_node import SimulatorNode  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rcl_interfaces.msg import Log  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
@@ -416,3 +421,15 @@ def test_executable_exits_0_after_duration_and_2_on_bad_params(ros_domain_id: in
     assert bad.returncode == 2
     errors = [line for line in bad.stderr.splitlines() if line.strip()]
     assert len(errors) == 1 and "mode" in errors[0] and "warp" in errors[0]
+
+
+def test_live_parameter_changes_are_validated_then_refused(rig: Rig) -> None:
+    node = rig.start()
+    for name, value, reason in (("mode", "warp", "mode: expected one of realtime, lockstep; got 'warp'"),
+                                ("simulation.dt", -0.001, "simulation.dt: must be a positive number"),
+                                ("control_rate", 400.0, "control_rate: the simulator reads its parameters at start"),
+                                ("airframe.mass", 4.0, "airframe.mass: the simulator reads its parameters at start")):
+        (result,) = node.set_parameters([Parameter(name, value=value)])
+        assert not result.successful and reason in result.reason, (name, result.reason)
+    assert node.get_parameter("mode").value == "realtime" and node.run.mode == "realtime"
+    assert node.get_parameter("control_rate").value == 200.0

@@ -17,6 +17,7 @@ from typing import Iterable
 import numpy as np
 from hexrotor_control.allocation.methods import EXACT
 from hexrotor_control.allocation.model import (
+    COMMAND_TOL,
     EffectivenessModel,
     RotorSet,
 )
@@ -139,10 +140,10 @@ def hover_feasible_fraction(
     model = EffectivenessModel(airframe)
     rotors = model.rotor_set(failed)
     ups = Rotation.random(samples, random_state=seed).inv().apply(UP_ENU)  # body "up" per attitude
-    wrenches = np.hstack([airframe.weight * ups, np.zeros((samples, 3))])
     if not model.variable_pitch and _six_working(model, rotors):  # eq. 43 for every sample at once
+        wrenches = np.hstack([airframe.weight * ups, np.zeros((samples, 3))])
         variables = wrenches @ rotors.pseudo_inverse.T
-        tol = 1e-9 * (rotors.upper - rotors.lower)
+        tol = COMMAND_TOL * (rotors.upper - rotors.lower)
         ok = np.all((variables >= rotors.lower - tol) & (variables <= rotors.upper + tol), axis=1)
         return float(np.mean(ok))
-    return float(np.mean([wrench_feasible(model, w, rotors) for w in wrenches]))
+    return float(np.mean([hover_feasible(airframe, up, failed=failed, model=model) for up in ups]))

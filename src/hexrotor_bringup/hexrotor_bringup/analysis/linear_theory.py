@@ -94,14 +94,3 @@ def attitude_loop(
     motor_time_constant: float = MOTOR_TIME_CONSTANT,
 ) -> LoopTheory:
     return dominant_pair(attitude_polynomial(rate_gain, attitude_gain, motor_time_constant))
-
-
-def step_response(polynomial: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Unit-step response of the all-pole loop a0 / polynomial (unit DC gain) at times ``t`` >= 0."""
-    from scipy import signal
-
-    poly = np.asarray(polynomial, dtype=float)
-    t = np.asarray(t, dtype=float)
-    grid = np.concatenate([[0.0], t]) if t[0] > 0.0 else t
-    _, y = signal.step((np.array([poly[-1]]), poly), T=grid)
-    return y[1:] if t[0] > 0.0 else y

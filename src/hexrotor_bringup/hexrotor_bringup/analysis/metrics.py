@@ -131,20 +131,24 @@ def second_order_from_peak(overshoot_fraction: float, peak: float) -> tuple[floa
     return zeta, math.pi / (peak * math.sqrt(1.0 - zeta * zeta))
 
 
+def all_pole_step(polynomial: np.ndarray, t: np.ndarray, gain: float = 1.0) -> np.ndarray:
+    """Step response at times ``t`` >= 0 (from the step) of gain * a0 / polynomial(s): DC gain ``gain``.
+
+    ``polynomial`` holds the coefficients, highest power first, a0 last (numpy order)."""
+    poly = np.asarray(polynomial, dtype=float)
+    tau = np.asarray(t, dtype=float)
+    prepend = tau[0] > 0.0  # signal.step starts its simulation at T[0]
+    grid = np.concatenate([[0.0], tau]) if prepend else tau
+    _, out = signal.step((np.array([gain * poly[-1]]), poly), T=grid)
+    return out[1:] if prepend else out
+
+
 def _all_pole_step(tau: np.ndarray, zeta: float, w: float, p: float, gain: float) -> np.ndarray:
     """Step response at ``tau`` >= 0 of gain w^2 / ((s^2 + 2 zeta w s + w^2)(s / p + 1))."""
     den = np.array([1.0, 2.0 * zeta * w, w * w])
     if math.isfinite(p):
         den = np.polymul(den, [1.0 / p, 1.0])
-    prepend = tau[0] > 0.0  # signal.step starts its simulation at T[0]
-    grid = np.concatenate([[0.0], tau]) if prepend else tau
-    _, out = signal.step((np.array([gain * w * w]), den), T=grid)
-    return out[1:] if prepend else out
-
-
-def model_step(t: np.ndarray, zeta: float, natural_frequency: float, extra_pole: float = math.inf, gain: float = 1.0) -> np.ndarray:
-    """Step response at times ``t`` (>= 0, from the step) of K w^2 p / ((s^2 + 2 zeta w s + w^2)(s + p))."""
-    return _all_pole_step(np.asarray(t, dtype=float), zeta, natural_frequency, extra_pole, gain)
+    return all_pole_step(den, tau, gain)
 
 
 def fit_second_order(

@@ -5,7 +5,7 @@ World frame ENU, body frame = the paper's body axes, quaternions x,y,z,w
 body -> world (see :mod:`hexrotor_control.model.frames`, the only place where the
 paper's z-down, scalar-first conventions are converted).
 
-Position (eq. 53, with the desired *acceleration* as feed-forward, DESIGN.md)::
+Position (eq. 53, with the desired *acceleration* as feed-forward, docs/paper-notes.md)::
 
     f0 = m g e_z + m [ r''_d - 2 xi c (r' - r'_d) - c^2 (r - r_d) - k_i I ],  I = int (r - r_d) dt
 
@@ -135,27 +135,27 @@ class PositionController:
         self._integral = np.zeros(3)
         self._last_t = None
 
-    def _integrate(self, t: float, error: np.ndarray, saturated: bool) -> None:
+    def _integrate(self, t: float, error: np.ndarray) -> None:
         dt = 0.0 if self._last_t is None else t - self._last_t
         self._last_t = t
         gains = self.gains
         if gains.integral_gain <= 0.0:
             self._integral = np.zeros(3)
             return
-        if not saturated and 0.0 < dt <= MAX_INTEGRATION_STEP:  # anti-windup: freeze while saturated
+        if 0.0 < dt <= MAX_INTEGRATION_STEP:
             self._integral = self._integral + error * dt
         bound = gains.integral_limit / gains.integral_gain  # anti-windup: clamp |k_i I| <= limit
         self._integral = np.clip(self._integral, -bound, bound)
 
-    def update(self, t: float, state: VehicleState, reference: PositionReference, saturated: bool = False) -> ForceCommand:
-        """World force f0 (N, ENU). ``saturated``: the last command was not achieved (freeze integral)."""
+    def update(self, t: float, state: VehicleState, reference: PositionReference) -> ForceCommand:
+        """World force f0 (N, ENU)."""
         g = self.gains
         error = _vec3(state.position, "state.position") - _vec3(reference.position, "reference.position")
         rate_error = _vec3(state.velocity, "state.velocity") - _vec3(reference.velocity, "reference.velocity")
         acceleration = _vec3(reference.acceleration, "reference.acceleration")
-        self._integrate(float(t), error, saturated)
+        self._integrate(float(t), error)
         integral_acc = -g.integral_gain * self._integral
-        # eq. 53 (ENU: -gravity = +m g e_z; feed-forward r''_d, DESIGN.md)
+        # eq. 53 (ENU: -gravity = +m g e_z; feed-forward r''_d, docs/paper-notes.md)
         force = -self.mass * gravity_enu(self.gravity) + self.mass * (
             acceleration - 2.0 * g.damping_ratio * g.natural_frequency * rate_error - g.natural_frequency**2 * error + integral_acc
         )
@@ -197,52 +197,3 @@ class AttitudeController:
         J = self.inertia
         torque = np.cross(omega, J @ omega) + J @ (d * (rate_reference - omega))  # eq. 55, s(w) J w = w x J w
         return TorqueCommand(torque=torque, rate_reference=rate_reference, mismatch=q_m)
-
-
-def attitude_lyapunov(state: VehicleState, reference: AttitudeReference, gains: AttitudeGains) -> float:
-    """V = |w - w_d|^2 / (2 d) + 2 e (1 - [q_m]_0) (eq. 64); scalar gains only."""
-    d = float(np.asarray(gains.rate_gain).reshape(-1)[0])
-    e = float(np.asarray(gains.attitude_gain).reshape(-1)[0])
-    if np.ndim(gains.rate_gain) or np.ndim(gains.attitude_gain):
-        if not (np.allclose(gains.rate_gain, d) and np.allclose(gains.attitude_gain, e)):
-            raise ValueError("eq. 64 is defined for scalar gains d, e")
-    q_m = mismatch_quaternion(normalize_quaternion(state.attitude), normalize_quaternion(reference.attitude))
-    rate_error = np.asarray(state.angular_velocity, float) - np.asarray(reference.angular_velocity, float)
-    return float(rate_error @ rate_error / (2.0 * d) + 2.0 * e * (1.0 - q_m[3]))  # eq. 64
-
-
-# ---------------------------------------------------------------- eq. 71
-def _pure(vector: np.ndarray) -> np.ndarray:
-    return np.append(np.asarray(vector, dtype=float), 0.0)
-
-
-def quaternion_rate(q: np.ndarray, omega_b: np.ndarray) -> np.ndarray:
-    """q' = 1/2 q o (0, w_b) (eq. 71), x,y,z,w."""
-    return 0.5 * quat_multiply(q, _pure(omega_b))  # eq. 71
-
-
-def quaternion_second_rate(q: np.ndarray, omega_b: np.ndarray, omega_b_dot: np.ndarray) -> np.ndarray:
-    """q'' = 1/2 q' o (0, w_b) + 1/2 q o (0, w'_b): eq. 71 differentiated."""
-    return 0.5 * quat_multiply(quaternion_rate(q, omega_b), _pure(omega_b)) + 0.5 * quat_multiply(q, _pure(omega_b_dot))
-
-
-def body_rates_from_quaternion(q: np.ndarray, q_dot: np.ndarray, q_ddot: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(w_b^d, w'_b^d) = (2 [q* o q']_123, 2 [q* o q'']_123) (Sec. VII, from eq. 71).
-
-    Inputs are x,y,z,w (convert paper quaternions with :mod:`frames` first).
-    ``q_ddot=None`` gives a zero angular acceleration.
-    """
-    q_conj = quat_conjugate(np.asarray(q, dtype=float))
-    omega = 2.0 * quat_multiply(q_conj, q_dot)[:3]  # Sec. VII: w_b^d = 2 [q_d* o q_d']_123
-    if q_ddot is None:
-        return omega, np.zeros(3)
-    omega_dot = 2.0 * quat_multiply(q_conj, q_ddot)[:3]  # Sec. VII: w'_b^d = 2 [q_d* o q_d'']_123
-    return omega, omega_dot
-
-
-def reference_from_quaternion_trajectory(q: np.ndarray, q_dot: np.ndarray, q_ddot: np.ndarray | None = None) -> AttitudeReference:
-    """An :class:`AttitudeReference` from a trajectory designed in quaternion space (Sec. VII)."""
-    omega, omega_dot = body_rates_from_quaternion(q, q_dot, q_ddot)
-    return AttitudeReference(attitude=normalize_quaternion(q), angular_velocity=omega, angular_acceleration=omega_dot)
-
-

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 from dataclasses import replace
-from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
@@ -84,21 +83,3 @@ def attitude_gains_from_params(params: Mapping[str, Any], base: AttitudeGains | 
         rate_gain=_pick(params, "rate_gain", base.rate_gain),
         attitude_gain=_pick(params, "attitude_gain", base.attitude_gain),
     )
-
-
-def control_params_path() -> Path:
-    """The shipped ``config/control.yaml``."""
-    from hexrotor_control.model.params import config_dir
-
-    return config_dir() / "control.yaml"
-
-
-def load_control_params(node_name: str, path: str | Path | None = None) -> dict[str, Any]:
-    """Flattened parameters of ``node_name`` (``position_controller`` / ``attitude_controller``)."""
-    from hexrotor_control.model.params import read_params_file
-
-    params = read_params_file(path or control_params_path(), node_name)
-    for name, value in params.items():
-        if name in _RULES:
-            validate_gain(name, value)
-    return params

@@ -3,7 +3,7 @@
 A step in the attitude setpoint fed straight to eq. 58 asks for e [q_m]_123 of
 rate at once and, with the 0.1 s motor lag, overshoots ~48 % (linear theory);
 on one-directional rotors the paper's Sec. VIII.C maneuver then needs negative
-thrust (DESIGN.md). :class:`AttitudeSlew` instead moves the reference along the
+thrust (docs/paper-notes.md). :class:`AttitudeSlew` instead moves the reference along the
 shortest rotation from the current reference to the target with bounded rate and
 acceleration, and hands the attitude controller a consistent (q_d, w_d, w'_d)
 (eq. 71), so the loop tracks a feasible trajectory instead of a step.

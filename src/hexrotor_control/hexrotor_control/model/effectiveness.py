@@ -86,22 +86,12 @@ class ForwardModel:
             return self.matrix
         return self.matrix + 2.0 * self.reaction * commands[None, :]
 
-    def thrusts(self, commands: np.ndarray) -> np.ndarray:
-        """Per-rotor thrust f_i along n_i, N (eq. 16 or 35)."""
-        return self.thrust_coefficient * self.variable(commands)
-
-
-def rotor_thrusts(airframe: Airframe, commands: np.ndarray) -> np.ndarray:
-    """Per-rotor thrust f_i along n_i, N (eq. 16 or 35): :meth:`ForwardModel.thrusts`."""
-    return ForwardModel(airframe).thrusts(commands)
-
 
 def body_wrench(airframe: Airframe, commands: np.ndarray) -> np.ndarray:
     """Body wrench produced by rotor commands (rad/s or rad), eq. 26 / 39: :meth:`ForwardModel.wrench`."""
     return ForwardModel(airframe).wrench(np.asarray(commands, dtype=float))
 
 
-def rotor_angular_momentum(airframe: Airframe, rotor_speeds: np.ndarray) -> np.ndarray:
-    """Body-axes angular momentum of the rotors, J_r sum s_i v_i n_i (eq. 49)."""
-    speeds = np.asarray(rotor_speeds, dtype=float)
-    return airframe.rotor_inertia * (airframe.spins * speeds) @ airframe.axes
+def rotor_momentum_map(airframe: Airframe) -> np.ndarray:
+    """3 x m matrix H of eq. 49: the rotors' angular momentum in body axes is h_r = H v = J_r sum s_i v_i n_i."""
+    return float(airframe.rotor_inertia) * (airframe.spins[:, None] * airframe.axes).T

@@ -1,6 +1,6 @@
 """Frame and quaternion conventions: the one place where conversions happen.
 
-Code conventions (DESIGN.md):
+Code conventions (docs/architecture.md, "Frames"):
 - world frame ``odom`` is ROS ENU (x east, y north, z up, REP-103);
 - body frame is the paper's body axes (= ``base_link``), the characteristic
   force axes (eq. 12): the rotor normals lie along body x, y, z;
@@ -92,15 +92,6 @@ def quat_conjugate(q: ArrayLike) -> np.ndarray:
     """``q*`` (x,y,z,w): the inverse rotation of a unit quaternion."""
     q = np.asarray(q, dtype=float)
     return np.concatenate([-q[..., :3], q[..., 3:4]], axis=-1)
-
-
-def is_unit_quaternion(q: ArrayLike, tol: float = 1e-6) -> bool:
-    """True if ``q`` is four finite numbers with ``| |q| - 1 | <= tol``."""
-    try:
-        q = np.asarray(q, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        return False
-    return q.size == 4 and bool(np.all(np.isfinite(q))) and abs(float(np.linalg.norm(q)) - 1.0) <= tol
 
 
 def normalize_quaternion(q: ArrayLike, tol: float = 1e-3) -> np.ndarray:

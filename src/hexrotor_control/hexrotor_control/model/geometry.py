@@ -25,7 +25,7 @@ REFERENCE_NORMAL = np.ones(3) / np.sqrt(3.0)
 # Sec. II.C: disk-plane angle of the orthogonal configuration, arccos(1/sqrt 3) = 54.7356 deg
 ORTHOGONAL_DISK_PLANE_ANGLE = float(np.arccos(1.0 / np.sqrt(3.0)))
 PAPER_ARM = 0.3  # a, m (Sec. VIII, eq. 6)
-PAIRED_SPINS = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])  # sigma, see DESIGN.md
+PAIRED_SPINS = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])  # sigma: the only choice that gives eq. 24, 38, 42, 49 (docs/paper-notes.md)
 
 
 @dataclass(frozen=True)
@@ -143,17 +143,6 @@ def torque_axes_angle(positions: np.ndarray, axes: np.ndarray, spins: np.ndarray
     return _mean_pairwise_angle(principal_torque_axes(positions, axes, spins))
 
 
-def alpha_closed_form(phi: float) -> float:
-    """eq. 14: alpha = arccos(-1/2 sin^2 phi + cos^2 phi)."""
-    return float(np.arccos(-0.5 * np.sin(phi) ** 2 + np.cos(phi) ** 2))
-
-
-def beta_closed_form(phi: float) -> float:
-    """eq. 15: beta = pi - arccos(1/2 cos^2 phi - sin^2 phi)."""
-    return float(np.pi - np.arccos(0.5 * np.cos(phi) ** 2 - np.sin(phi) ** 2))
-
-
-# ---------------------------------------------------------------- reference plane
 def characteristic_force_axes(axes_or_airframe: Any, tol: float = 1e-6) -> np.ndarray:
     """(3, 3) rows n_x, n_y, n_z: the distinct rotor thrust directions (Sec. II.C, Fig. 4b).
 
@@ -248,9 +237,3 @@ def level_yaw(q_xyzw: ArrayLike, normal: ArrayLike | None = None) -> float:
     """
     m = (Rotation.from_quat(q_xyzw) * tilt_rotation(normal).inv()).as_matrix()
     return wrap_angle(float(np.arctan2(m[1, 0] - m[0, 1], m[0, 0] + m[1, 1])))
-
-
-def tilt_angle(q_xyzw: ArrayLike, normal: ArrayLike | None = None) -> float:
-    """Angle (rad) between the reference plane normal in world axes, R n_xyz, and +z."""
-    up = Rotation.from_quat(q_xyzw).apply(_normal(normal))
-    return float(np.arccos(np.clip(up @ UP_ENU, -1.0, 1.0)))

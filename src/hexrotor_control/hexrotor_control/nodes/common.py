@@ -95,7 +95,7 @@ def node_main(node_factory: Callable[[], Node], args: list[str] | None = None) -
     """Run one node until Ctrl-C/SIGTERM (or the node shuts its context); exit status 0.
 
     Bad configuration (ValueError/OSError while building the node) -> one line on stderr, 2.
-    Spins EventsExecutor (DESIGN.md: lower latency and CPU than SingleThreadedExecutor) with a
+    Spins EventsExecutor (lower latency and CPU than SingleThreadedExecutor, docs/architecture.md) with a
     ``spin_once`` loop: in the Jazzy rclpy wheels (7.1.6) ``EventsExecutor.spin()`` runs no
     timers and ignores SIGINT/SIGTERM (it busy-loops at 100 % CPU). The signals are handled
     here, not by rclpy's handler, so the loop ends between callbacks and the node is destroyed

@@ -20,7 +20,11 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from hexrotor_control.model.airframe import Airframe
-from hexrotor_control.model.frames import rotate_vector, world_to_body
+from hexrotor_control.model.frames import (
+    normalize_quaternion,
+    rotate_vector,
+    world_to_body,
+)
 from hexrotor_control.model.state import VehicleState
 from hexrotor_msgs.msg import AllocationStatus, RotorCommand
 
@@ -66,11 +70,12 @@ def _finite(name: str, values: np.ndarray) -> np.ndarray:
 
 
 def unit_quaternion(name: str, q: np.ndarray) -> np.ndarray:
+    """``q`` renormalised (:func:`frames.normalize_quaternion`), or :class:`InvalidMessage` naming ``name``."""
     _finite(name, q)
-    norm = float(np.linalg.norm(q))
-    if abs(norm - 1.0) > _UNIT_TOLERANCE:
-        raise InvalidMessage(f"{name} is not a unit quaternion (norm {norm:.6g})")
-    return q / norm
+    try:
+        return normalize_quaternion(q, _UNIT_TOLERANCE)
+    except ValueError:
+        raise InvalidMessage(f"{name} is not a unit quaternion (norm {float(np.linalg.norm(q)):.6g})") from None
 
 
 def check_frame(name: str, frame: str, expected: str) -> None:

@@ -1,0 +1,89 @@
+"""The message boundary (nodes.convert): frames checked on every input that has one, round trips exact."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("nav_msgs")
+
+from geometry_msgs.msg import PoseStamped  # noqa: E402
+from hexrotor_control.model.airframe import load_airframe  # noqa: E402
+from hexrotor_control.model.params import airframe_path  # noqa: E402
+from hexrotor_control.model.state import VehicleState  # noqa: E402
+from hexrotor_control.nodes.convert import (  # noqa: E402
+    COMMAND_MODES,
+    InvalidMessage,
+    allocation_status_to_msg,
+    odom_from_msg,
+    odom_to_msg,
+    pose_setpoint_from_msg,
+    rotor_command_from_msg,
+    rotor_command_to_msg,
+    rotor_state_from_msg,
+    rotor_state_to_msg,
+    trajectory_from_msg,
+    wrench_from_msg,
+    wrench_to_msg,
+)
+from scipy.spatial.transform import Rotation  # noqa: E402
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint  # noqa: E402
+
+FIXED = load_airframe(airframe_path("paper_hexrotor"))
+VARIABLE = load_airframe(airframe_path("paper_hexrotor_variable_pitch"))
+STATE = VehicleState(position=np.array([1.0, -2.0, 3.0]), velocity=np.array([0.5, 0.25, -1.0]),
+                     attitude=Rotation.from_rotvec([0.3, -0.2, 1.0]).as_quat(), angular_velocity=np.array([0.1, 0.2, 0.3]))
+
+
+def test_odometry_round_trip_and_frames() -> None:
+    msg = odom_to_msg(123, STATE)
+    assert (msg.header.frame_id, msg.child_frame_id) == ("odom", "base_link")
+    stamp, state = odom_from_msg(msg)
+    assert stamp == 123
+    np.testing.assert_allclose(state.velocity, STATE.velocity, atol=1e-12)  # world -> base_link -> world
+    np.testing.assert_array_equal(state.position, STATE.position)
+    msg.header.frame_id, msg.child_frame_id = "", ""
+    odom_from_msg(msg)  # an empty frame id means the expected one
+    msg.header.frame_id = "map"
+    with pytest.raises(InvalidMessage, match="odom is in frame 'map', expected 'odom'"):
+        odom_from_msg(msg)
+    msg.header.frame_id, msg.child_frame_id = "odom", "imu_link"
+    with pytest.raises(InvalidMessage, match="odom child is in frame 'imu_link', expected 'base_link'"):
+        odom_from_msg(msg)
+    odom_from_msg(msg, "odom", "imu_link")  # the allocator passes its configured frames
+
+
+def test_setpoints_in_another_frame_are_refused() -> None:
+    pose = PoseStamped()
+    pose.header.frame_id = "base_link"  # a body-frame (0, 0, 0) is not the world origin
+    with pytest.raises(InvalidMessage, match="setpoint is in frame 'base_link', expected 'odom'"):
+        pose_setpoint_from_msg(pose)
+    pose.header.frame_id = ""
+    pose.pose.orientation.w = 0.0  # the message default is the identity (w = 1): all-zero must be asked for
+    assert pose_setpoint_from_msg(pose).attitude is None  # all-zero: level, current yaw
+    trajectory = MultiDOFJointTrajectory()
+    trajectory.header.frame_id = "map"
+    trajectory.points.append(MultiDOFJointTrajectoryPoint())
+    with pytest.raises(InvalidMessage, match="trajectory is in frame 'map', expected 'odom'"):
+        trajectory_from_msg(trajectory)
+
+
+def test_wrench_frame_is_checked_when_given() -> None:
+    msg = wrench_to_msg(5, "odom", np.array([1.0, 2.0, 3.0]), np.zeros(3))
+    assert wrench_from_msg(msg, "force_cmd", "odom")[0] == 5
+    with pytest.raises(InvalidMessage, match="torque_cmd is in frame 'odom', expected 'base_link'"):
+        wrench_from_msg(msg, "torque_cmd", "base_link")
+
+
+@pytest.mark.parametrize("airframe", [FIXED, VARIABLE], ids=["fixed_pitch", "variable_pitch"])
+def test_rotor_messages_round_trip(airframe) -> None:
+    values = np.linspace(0.1, 0.4, airframe.rotor_count)
+    command = rotor_command_to_msg(7, "base_link", COMMAND_MODES[airframe.rotor_kind], values)
+    stamp, decoded = rotor_command_from_msg(command, airframe)
+    assert stamp == 7 and decoded.tolist() == values.tolist()
+    state = rotor_state_to_msg(7, airframe, values)
+    assert state.name[0] == "rotor_1" and state.header.frame_id == "base_link"
+    assert rotor_state_from_msg(state, airframe).tolist() == values.tolist()
+    status = allocation_status_to_msg(command.header, np.arange(6.0), -np.arange(6.0), values > 0.2, True, False,
+                                      "exact", "", 1e-4)
+    assert status.header.stamp == command.header.stamp and list(status.saturated) == (values > 0.2).tolist()
+    assert (status.demanded.torque.z, status.achieved.force.x) == (5.0, -0.0)
