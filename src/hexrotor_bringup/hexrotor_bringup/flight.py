@@ -17,12 +17,7 @@ from hexrotor_control.model.airframe import load_airframe
 from hexrotor_control.model.geometry import level_attitude
 from hexrotor_control.model.params import airframe_path
 from hexrotor_control.nodes.common import RECORDED_STREAM_QOS, SETPOINT_QOS
-from hexrotor_control.nodes.convert import (
-    fill_quaternion,
-    odom_from_msg,
-    rotor_state_from_msg,
-    stamp_ns,
-)
+from hexrotor_control.nodes.convert import fill_quaternion, odom_from_msg, rotor_state_from_msg, stamp_ns
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 

@@ -3,12 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hexrotor_bringup.analysis.attainable import (
-    hover_feasible,
-    hover_feasible_fraction,
-    max_force,
-    max_force_world,
-)
+from hexrotor_bringup.analysis.attainable import hover_feasible, hover_feasible_fraction, max_force, max_force_world
 from hexrotor_control.allocation.allocator import Allocator
 from hexrotor_control.model.airframe import load_airframe
 from hexrotor_control.model.geometry import REFERENCE_NORMAL, level_attitude

@@ -10,17 +10,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from hexrotor_control.control.laws import (
-    AttitudeGains,
-    AttitudeReference,
-    mismatch_quaternion,
-)
+from hexrotor_control.control.laws import AttitudeGains, AttitudeReference, mismatch_quaternion
 from hexrotor_control.model.airframe import load_airframe
-from hexrotor_control.model.frames import (
-    normalize_quaternion,
-    quat_conjugate,
-    quat_multiply,
-)
+from hexrotor_control.model.frames import normalize_quaternion, quat_conjugate, quat_multiply
 from hexrotor_control.model.params import config_dir, read_params_file
 from hexrotor_control.model.state import VehicleState
 from hypothesis import strategies as st

@@ -9,9 +9,7 @@ import pytest
 from hexrotor_control.allocation.allocator import AllocationResult, Allocator
 from hexrotor_control.allocation.methods import paired_pitch_solution
 from hexrotor_control.allocation.model import EffectivenessModel
-from hexrotor_control.allocation.solver import (
-    lexicographic_least_squares,
-)
+from hexrotor_control.allocation.solver import lexicographic_least_squares
 from hexrotor_control.model.airframe import Airframe
 from hexrotor_control.model.effectiveness import body_wrench, effectiveness_matrix
 from hexrotor_control.model.geometry import REFERENCE_NORMAL

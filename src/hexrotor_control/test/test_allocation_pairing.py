@@ -9,21 +9,13 @@ import pytest
 from hexrotor_control.allocation.allocator import Allocator
 from hexrotor_control.allocation.demand import body_wrench_demand, up_direction
 from hexrotor_control.allocation.pairing import WrenchPairing
-from hexrotor_control.allocation.settings import (
-    AllocatorSettings,
-    parse_failed_rotors,
-    settings_from_params,
-)
+from hexrotor_control.allocation.settings import AllocatorSettings, parse_failed_rotors, settings_from_params
 from hexrotor_control.allocation.status import infeasibility_reason
 from hexrotor_control.control.watchdog import ArrivalWatchdog
 from hexrotor_control.model.airframe import load_airframe
 from hexrotor_control.model.frames import world_to_body
 from hexrotor_control.model.geometry import level_attitude, reference_plane_normal
-from hexrotor_control.model.params import (
-    config_dir,
-    default_airframe_path,
-    read_params_file,
-)
+from hexrotor_control.model.params import config_dir, default_airframe_path, read_params_file
 from scipy.spatial.transform import Rotation
 
 AIRFRAME = load_airframe(default_airframe_path())

@@ -26,11 +26,7 @@ from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from hexrotor_control.allocation.allocator import Allocator
 from hexrotor_control.model.airframe import load_airframe
 from hexrotor_control.model.geometry import level_attitude, reference_plane_normal
-from hexrotor_control.model.params import (
-    config_dir,
-    default_airframe_path,
-    read_params_file,
-)
+from hexrotor_control.model.params import config_dir, default_airframe_path, read_params_file
 from hexrotor_control.model.state import VehicleState
 from hexrotor_control.nodes.allocator import AllocatorNode
 from hexrotor_control.nodes.common import STATUS_QOS, STREAM_QOS

@@ -5,11 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from hexrotor_bringup.analysis.metrics import (
-    fit_second_order,
-    second_order_from_peak,
-    step_metrics,
-)
+from hexrotor_bringup.analysis.metrics import fit_second_order, second_order_from_peak, step_metrics
 from hexrotor_control.control.laws import (
     AttitudeController,
     AttitudeGains,
@@ -19,16 +15,8 @@ from hexrotor_control.control.laws import (
     PositionReference,
     mismatch_quaternion,
 )
-from hexrotor_control.control.parameters import (
-    attitude_gains_from_params,
-    position_gains_from_params,
-    validate_gain,
-)
-from hexrotor_control.control.slew import (
-    AttitudeSlew,
-    SlewLimits,
-    slew_limits_from_params,
-)
+from hexrotor_control.control.parameters import attitude_gains_from_params, position_gains_from_params, validate_gain
+from hexrotor_control.control.slew import AttitudeSlew, SlewLimits, slew_limits_from_params
 from hexrotor_control.model import frames, geometry
 from hexrotor_control.model.state import VehicleState
 from hypothesis import given, settings

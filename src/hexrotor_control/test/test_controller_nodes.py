@@ -29,28 +29,16 @@ from hexrotor_control.control.laws import (
     PositionGains,
     PositionReference,
 )
-from hexrotor_control.control.parameters import (
-    attitude_gains_from_params,
-    position_gains_from_params,
-)
+from hexrotor_control.control.parameters import attitude_gains_from_params, position_gains_from_params
 from hexrotor_control.control.setpoints import AttitudeShaper, SetpointTracker
 from hexrotor_control.control.slew import AttitudeSlew, SlewLimits
 from hexrotor_control.model.airframe import load_airframe
-from hexrotor_control.model.geometry import (
-    level_attitude,
-    level_yaw,
-    reference_plane_normal,
-)
+from hexrotor_control.model.geometry import level_attitude, level_yaw, reference_plane_normal
 from hexrotor_control.model.params import default_airframe_path
 from hexrotor_control.model.state import VehicleState
 from hexrotor_control.nodes.attitude_controller import AttitudeControllerNode
 from hexrotor_control.nodes.common import SETPOINT_QOS, STREAM_QOS
-from hexrotor_control.nodes.convert import (
-    TrajectoryPoint,
-    odom_to_msg,
-    set_stamp,
-    stamp_ns,
-)
+from hexrotor_control.nodes.convert import TrajectoryPoint, odom_to_msg, set_stamp, stamp_ns
 from hexrotor_control.nodes.position_controller import PositionControllerNode
 from nav_msgs.msg import Odometry  # noqa: E402
 from rcl_interfaces.msg import Log  # noqa: E402

@@ -5,15 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from hexrotor_control.model.validators import (
-    ParameterError,
-    boolean,
-    choice,
-    frame_id,
-    integer,
-    number,
-    numbers,
-)
+from hexrotor_control.model.validators import ParameterError, boolean, choice, frame_id, integer, number, numbers
 
 
 def test_values_come_back_as_the_core_types() -> None:

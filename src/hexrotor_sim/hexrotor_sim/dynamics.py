@@ -44,16 +44,8 @@ from hexrotor_control.model.frames import rotate_vector, world_to_body
 from hexrotor_control.model.geometry import level_attitude
 
 from hexrotor_sim.disturbances import FailureSchedule, GustModel, OdometryNoise
-from hexrotor_sim.sim_config import (
-    SimulationConfig,
-)
-from hexrotor_sim.state import (
-    ATTITUDE,
-    BODY_RATE,
-    RIGID_BODY_SIZE,
-    VELOCITY,
-    SimulatorState,
-)
+from hexrotor_sim.sim_config import SimulationConfig
+from hexrotor_sim.state import ATTITUDE, BODY_RATE, RIGID_BODY_SIZE, VELOCITY, SimulatorState
 
 
 class Simulator:

@@ -322,9 +322,7 @@ def level_hover_commands(airframe: "Airframe", attitude: np.ndarray) -> np.ndarr
     """Rotor commands that hold the vehicle still at ``attitude`` (x, y, z, w, body -> world):
     :func:`hexrotor_control.allocation.demand.hover_allocation`. Raises ``ValueError`` if the
     airframe cannot hover there within its limits."""
-    from hexrotor_control.allocation.demand import (
-        hover_allocation,  # lazy: quadprog only when hovering
-    )
+    from hexrotor_control.allocation.demand import hover_allocation  # lazy: quadprog only when hovering
 
     result = hover_allocation(airframe, attitude)
     if not result.feasible:

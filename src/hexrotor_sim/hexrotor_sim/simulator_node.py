@@ -67,11 +67,11 @@ from hexrotor_control.nodes.common import (
     declare_airframe,
     declare_from_defaults,
     node_main,
+    parse_or_reject,
     set_parameters_result,
 )
 from hexrotor_control.nodes.convert import (
     BODY_FRAME,
-    InvalidMessage,
     odom_to_msg,
     rotor_command_from_msg,
     rotor_state_to_msg,
@@ -221,13 +221,12 @@ class SimulatorNode(Node):
 
     # ------------------------------------------------------------------ inputs
     def _on_rotor_cmd(self, msg: RotorCommand) -> None:
-        try:
-            stamp, command = rotor_command_from_msg(msg, self.airframe)
-        except InvalidMessage as exc:
+        parsed = parse_or_reject(self, lambda: rotor_command_from_msg(msg, self.airframe), "rotor_cmd",
+                                 "keeping the last command")
+        if parsed is None:
             self._rejected_commands += 1
-            self.get_logger().warning(f"rotor_cmd rejected, keeping the last command: {exc}",
-                                      throttle_duration_sec=LOG_THROTTLE)
             return
+        stamp, command = parsed
         self._command = command
         if self.run.mode == LOCKSTEP and self._started and stamp == self.sim_time_ns and not self._finished:
             first_answer = not self._answered

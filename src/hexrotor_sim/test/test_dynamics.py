@@ -9,11 +9,7 @@ import numpy as np
 import pytest
 from hexrotor_control.model.airframe import Airframe, load_airframe
 from hexrotor_control.model.effectiveness import body_wrench, rotor_momentum_map
-from hexrotor_control.model.params import (
-    config_dir,
-    default_airframe_path,
-    read_params_file,
-)
+from hexrotor_control.model.params import config_dir, default_airframe_path, read_params_file
 from hexrotor_sim.dynamics import Simulator
 from hexrotor_sim.sim_config import (
     GroundConfig,

@@ -26,19 +26,9 @@ from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from hexrotor_control.model.airframe import load_airframe
 from hexrotor_control.model.geometry import level_attitude  # noqa: E402
-from hexrotor_control.model.params import (
-    airframe_path,
-    config_dir,
-    default_airframe_path,
-    read_params_file,
-)
+from hexrotor_control.model.params import airframe_path, config_dir, default_airframe_path, read_params_file
 from hexrotor_control.nodes.common import STATUS_QOS, STREAM_QOS
-from hexrotor_control.nodes.convert import (
-    InvalidMessage,
-    rotor_command_from_msg,
-    set_stamp,
-    stamp_ns,
-)
+from hexrotor_control.nodes.convert import InvalidMessage, rotor_command_from_msg, set_stamp, stamp_ns
 from hexrotor_sim.dynamics import Simulator  # noqa: E402
 from hexrotor_sim.sim_config import (  # noqa: E402
     NoiseConfig,

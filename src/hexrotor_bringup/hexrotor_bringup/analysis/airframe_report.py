@@ -5,10 +5,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
-from hexrotor_control.allocation.allocator import (
-    AllocationResult,
-    Allocator,
-)
+from hexrotor_control.allocation.allocator import AllocationResult, Allocator
 from hexrotor_control.allocation.demand import hover_allocation
 from hexrotor_control.model.airframe import Airframe
 from hexrotor_control.model.effectiveness import effectiveness_matrix, reaction_matrix
@@ -22,12 +19,7 @@ from hexrotor_control.model.geometry import (
     torque_axes_angle,
 )
 
-from hexrotor_bringup.analysis.attainable import (
-    HOVER_SAMPLES,
-    HOVER_SEED,
-    hover_feasible_fraction,
-    max_force_world,
-)
+from hexrotor_bringup.analysis.attainable import HOVER_SAMPLES, HOVER_SEED, hover_feasible_fraction, max_force_world
 
 WORLD_DIRECTIONS = {
     "up": (0.0, 0.0, 1.0), "down": (0.0, 0.0, -1.0),

@@ -16,11 +16,7 @@ from typing import Iterable
 
 import numpy as np
 from hexrotor_control.allocation.methods import EXACT
-from hexrotor_control.allocation.model import (
-    COMMAND_TOL,
-    EffectivenessModel,
-    RotorSet,
-)
+from hexrotor_control.allocation.model import COMMAND_TOL, EffectivenessModel, RotorSet
 from hexrotor_control.model.airframe import Airframe
 from hexrotor_control.model.frames import UP_ENU
 from hexrotor_control.model.geometry import level_attitude

@@ -16,12 +16,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from hexrotor_control.allocation.allocator import Allocator
 from hexrotor_control.model.airframe import Airframe, AirframeError, load_airframe
-from hexrotor_control.model.params import (
-    ParamsFileError,
-    airframe_path,
-    config_dir,
-    default_airframe_path,
-)
+from hexrotor_control.model.params import ParamsFileError, airframe_path, config_dir, default_airframe_path
 
 from hexrotor_bringup.analysis.airframe_report import (
     airframe_report,

@@ -25,11 +25,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from hexrotor_control.allocation.methods import EXACT, PRIORITIZED, SOLVERS
-from hexrotor_control.allocation.model import (
-    SATURATION_TOL,
-    EffectivenessModel,
-    RotorSet,
-)
+from hexrotor_control.allocation.model import SATURATION_TOL, EffectivenessModel, RotorSet
 from hexrotor_control.model.airframe import Airframe
 
 # "auto": exact when within limits, else prioritized (the allocator node's allocation.method)

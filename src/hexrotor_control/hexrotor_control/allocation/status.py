@@ -7,10 +7,7 @@ import numpy as np
 
 from hexrotor_control.allocation.allocator import AllocationResult
 from hexrotor_control.allocation.methods import priority_errors
-from hexrotor_control.allocation.model import (
-    SATURATION_TOL,
-    WRENCH_TOL,
-)
+from hexrotor_control.allocation.model import SATURATION_TOL, WRENCH_TOL
 from hexrotor_control.model.airframe import Airframe
 
 TRADED_TOL = 10.0 * WRENCH_TOL  # N or N m: a priority level with a larger error was traded

@@ -31,12 +31,7 @@ from scipy.spatial.transform import Rotation
 
 from hexrotor_control.control.laws import AttitudeReference
 from hexrotor_control.control.parameters import validate_gain
-from hexrotor_control.model.frames import (
-    canonical_quaternion,
-    normalize_quaternion,
-    quat_conjugate,
-    quat_multiply,
-)
+from hexrotor_control.model.frames import canonical_quaternion, normalize_quaternion, quat_conjugate, quat_multiply
 
 _EPS = 1e-12
 

@@ -79,10 +79,7 @@ def config_dir() -> Path:
     if override:
         return Path(override)
     try:
-        from ament_index_python.packages import (
-            PackageNotFoundError,
-            get_package_share_directory,
-        )
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
         try:
             share = Path(get_package_share_directory(PACKAGE)) / "config"

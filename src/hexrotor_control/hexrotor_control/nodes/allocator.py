@@ -23,23 +23,11 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from hexrotor_control.allocation.allocator import (
-    AllocationResult,
-    Allocator,
-)
+from hexrotor_control.allocation.allocator import AllocationResult, Allocator
 from hexrotor_control.allocation.demand import body_wrench_demand, up_direction
-from hexrotor_control.allocation.pairing import (
-    PairedDemand,
-    WrenchPairing,
-)
-from hexrotor_control.allocation.settings import (
-    AllocatorSettings,
-    settings_from_params,
-)
-from hexrotor_control.allocation.status import (
-    at_limits,
-    infeasibility_reason,
-)
+from hexrotor_control.allocation.pairing import PairedDemand, WrenchPairing
+from hexrotor_control.allocation.settings import AllocatorSettings, settings_from_params
+from hexrotor_control.allocation.status import at_limits, infeasibility_reason
 from hexrotor_control.control.watchdog import ArrivalWatchdog, steady_now
 from hexrotor_control.nodes.common import (
     STATUS_QOS,
@@ -48,11 +36,11 @@ from hexrotor_control.nodes.common import (
     declare_airframe,
     declare_from_defaults,
     node_main,
+    parse_or_reject,
     set_parameters_result,
 )
 from hexrotor_control.nodes.convert import (
     COMMAND_MODES,
-    InvalidMessage,
     allocation_status_to_msg,
     odom_from_msg,
     rotor_command_to_msg,
@@ -60,6 +48,7 @@ from hexrotor_control.nodes.convert import (
 )
 from hexrotor_msgs.msg import AllocationStatus, RotorCommand
 
+KEEPING = "keeping the last good one"
 EXACT_WARNING = ("allocation.method=exact: the plain eq. 43 inverse with commands CLIPPED to the limits - "
                  "a comparison mode that loses the vehicle when the wrench is infeasible (Sec. VIII.C)")
 
@@ -96,35 +85,31 @@ class AllocatorNode(Node):
 
     # ------------------------------------------------------------------ inputs
     def _on_odom(self, msg: Odometry) -> None:
-        try:
-            stamp, state = odom_from_msg(msg, self.settings.world_frame, self.settings.body_frame)
-        except InvalidMessage as exc:
-            self.get_logger().warning(f"odom rejected: {exc}", throttle_duration_sec=1.0)
+        s = self.settings
+        parsed = parse_or_reject(self, lambda: odom_from_msg(msg, s.world_frame, s.body_frame), "odom", KEEPING)
+        if parsed is None:
             return
+        stamp, state = parsed
         self.arrivals.feed("odometry", steady_now())
         if self.pairing.add_odometry(stamp, state.attitude):
             self.get_logger().info("odometry stamp went back in time: pairing restarted", throttle_duration_sec=1.0)
         self._try_allocate()
 
     def _on_force(self, msg: WrenchStamped) -> None:
-        try:
-            stamp, force, _ = wrench_from_msg(msg, "force_cmd", self.settings.world_frame)
-        except InvalidMessage as exc:
-            self.get_logger().warning(f"force_cmd rejected: {exc}", throttle_duration_sec=1.0)
-            return
-        self.arrivals.feed("force_cmd", steady_now())
-        self.pairing.add_force(stamp, force)
-        self._try_allocate()
+        parsed = parse_or_reject(self, lambda: wrench_from_msg(msg, "force_cmd", self.settings.world_frame),
+                                 "force_cmd", KEEPING)
+        if parsed is not None:
+            self.arrivals.feed("force_cmd", steady_now())
+            self.pairing.add_force(parsed[0], parsed[1])
+            self._try_allocate()
 
     def _on_torque(self, msg: WrenchStamped) -> None:
-        try:
-            stamp, _, torque = wrench_from_msg(msg, "torque_cmd", self.settings.body_frame)
-        except InvalidMessage as exc:
-            self.get_logger().warning(f"torque_cmd rejected: {exc}", throttle_duration_sec=1.0)
-            return
-        self.arrivals.feed("torque_cmd", steady_now())
-        self.pairing.add_torque(stamp, torque)
-        self._try_allocate()
+        parsed = parse_or_reject(self, lambda: wrench_from_msg(msg, "torque_cmd", self.settings.body_frame),
+                                 "torque_cmd", KEEPING)
+        if parsed is not None:
+            self.arrivals.feed("torque_cmd", steady_now())
+            self.pairing.add_torque(parsed[0], parsed[2])
+            self._try_allocate()
 
     # ---------------------------------------------------------------- watchdog
     @staticmethod

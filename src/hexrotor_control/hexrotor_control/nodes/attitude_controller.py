@@ -18,10 +18,7 @@ import numpy as np
 from geometry_msgs.msg import WrenchStamped
 
 from hexrotor_control.control.laws import AttitudeController
-from hexrotor_control.control.parameters import (
-    attitude_gains_from_params,
-    reference_mode,
-)
+from hexrotor_control.control.parameters import attitude_gains_from_params, reference_mode
 from hexrotor_control.control.setpoints import AttitudeShaper, Reference
 from hexrotor_control.control.slew import slew_limits_from_params
 from hexrotor_control.model.state import VehicleState

@@ -7,30 +7,27 @@ the node's own section), so the files are the one source of truth; ``--params-fi
 """
 from __future__ import annotations
 
+import math
 import signal
 import sys
 import threading
-from typing import Any, Callable, Mapping
+import time
+from typing import Any, Callable, Mapping, TypeVar
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import (
-    QoSDurabilityPolicy,
-    QoSHistoryPolicy,
-    QoSProfile,
-    QoSReliabilityPolicy,
-)
+from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from hexrotor_control.model.airframe import KEYS as AIRFRAME_KEYS
 from hexrotor_control.model.airframe import PREFIX, Airframe, airframe_from_params
-from hexrotor_control.model.params import (
-    config_dir,
-    default_airframe_path,
-    read_params_file,
-)
+from hexrotor_control.model.params import config_dir, default_airframe_path, read_params_file
+from hexrotor_control.nodes.convert import InvalidMessage
+
+T = TypeVar("T")
+REJECT_LOG_PERIOD = 1.0  # s: at most one rejection warning a second per call site
 
 # High-rate streams (odom, force_cmd, torque_cmd, rotor_cmd): reliable, keep-last 5, volatile.
 # Reliable (not the sensor-data best effort) so the lockstep simulation never loses a sample;
@@ -89,6 +86,21 @@ def declare_airframe(node: Node) -> Airframe:
     airframe = airframe_from_params(defaults)
     node.set_parameters([Parameter(name, value=value) for name, value in defaults.items() if name in names])
     return airframe
+
+
+def parse_or_reject(node: Node, parse: Callable[[], T], what: str, consequence: str) -> T | None:
+    """``parse()``, or — for a message it refuses (:class:`InvalidMessage`) — a warning
+    ``"<what> rejected: <reason>; <consequence>"`` (at most one a second per ``what`` and node) and None.
+    Every node treats bad input this way: nothing crashes, the last good input is kept."""
+    try:
+        return parse()
+    except InvalidMessage as exc:
+        last = node.__dict__.setdefault("_rejection_logged_at", {})
+        now = time.monotonic()
+        if now - last.get(what, -math.inf) >= REJECT_LOG_PERIOD:
+            last[what] = now
+            node.get_logger().warning(f"{what} rejected: {exc}; {consequence}")
+        return None
 
 
 def node_main(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:

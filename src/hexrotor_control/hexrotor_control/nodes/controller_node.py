@@ -47,10 +47,10 @@ from hexrotor_control.nodes.common import (
     config_defaults,
     declare_airframe,
     declare_from_defaults,
+    parse_or_reject,
     set_parameters_result,
 )
 from hexrotor_control.nodes.convert import (
-    InvalidMessage,
     odom_from_msg,
     pose_setpoint_from_msg,
     quaternion,
@@ -59,6 +59,7 @@ from hexrotor_control.nodes.convert import (
 )
 
 DEFAULT_NAMESPACE = "/hexrotor"
+KEEPING_SETPOINT = "keeping the last good setpoint"
 WATCHDOG_PERIOD = 0.05  # s (20 Hz, steady clock)
 
 
@@ -114,11 +115,10 @@ class ControllerNode(Node):
 
     # -- inputs
     def _on_odom(self, msg: Odometry) -> None:
-        try:
-            stamp, state = odom_from_msg(msg)
-        except InvalidMessage as exc:
-            self.get_logger().warning(f"odom rejected: {exc}; no output for it", throttle_duration_sec=1.0)
+        parsed = parse_or_reject(self, lambda: odom_from_msg(msg), "odom", "no output for it")
+        if parsed is None:
             return
+        stamp, state = parsed
         if self.watchdog.feed("odometry", steady_now()):
             self.get_logger().info("odom fresh again: output resumed")
         self.tracker.odometry(stamp, state)
@@ -132,11 +132,8 @@ class ControllerNode(Node):
         self.output.publish(out)
 
     def _on_pose(self, msg: PoseStamped) -> None:
-        try:
-            setpoint = pose_setpoint_from_msg(msg)
-        except InvalidMessage as exc:
-            self.get_logger().warning(f"setpoint/pose rejected: {exc}; keeping the last good setpoint",
-                                      throttle_duration_sec=1.0)
+        setpoint = parse_or_reject(self, lambda: pose_setpoint_from_msg(msg), "setpoint/pose", KEEPING_SETPOINT)
+        if setpoint is None:
             return
         if setpoint.normalised and self.uses_attitude:
             norm = float(np.linalg.norm(quaternion(msg.pose.orientation)))
@@ -145,11 +142,8 @@ class ControllerNode(Node):
         self.tracker.set_pose(setpoint.position, setpoint.attitude)
 
     def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
-        try:
-            points = trajectory_from_msg(msg)
-        except InvalidMessage as exc:
-            self.get_logger().warning(f"setpoint/trajectory rejected: {exc}; keeping the last good setpoint",
-                                      throttle_duration_sec=1.0)
+        points = parse_or_reject(self, lambda: trajectory_from_msg(msg), "setpoint/trajectory", KEEPING_SETPOINT)
+        if points is None:
             return
         self.tracker.set_trajectory(points, stamp_ns(msg.header.stamp), self.get_clock().now().nanoseconds)
 

@@ -20,11 +20,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from hexrotor_control.model.airframe import Airframe
-from hexrotor_control.model.frames import (
-    normalize_quaternion,
-    rotate_vector,
-    world_to_body,
-)
+from hexrotor_control.model.frames import normalize_quaternion, rotate_vector, world_to_body
 from hexrotor_control.model.state import VehicleState
 from hexrotor_msgs.msg import AllocationStatus, RotorCommand
 
