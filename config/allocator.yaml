@@ -1,7 +1,7 @@
 # Allocator node (ROS 2 parameter file): demanded wrench -> rotor commands (paper Sec. III,
-# eq. 26-43). Node: src/hexrotor_control/hexrotor_control/allocator_node.py; validation and
-# pairing: allocator_core.py; the solvers: allocation.py. The airframe (airframe.*) comes from
-# config/airframes/paper_hexrotor.yaml unless another airframe file is given with --params-file.
+# eq. 26-43). Node: hexrotor_control/nodes/allocator.py; settings, pairing, the eq. 43 demand and
+# the solvers: hexrotor_control/allocation/. The airframe (airframe.*) is the file given with
+# --params-file, taken as a whole; with none, config/airframes/paper_hexrotor.yaml.
 # Every value below is checked at start and on live changes (a bad one is refused, with reason).
 allocator:
   ros__parameters:

@@ -1,7 +1,7 @@
 # Controller gains (ROS 2 parameter file). The controllers run once per odometry sample (the
-# simulator's or the bridge's rate), so there is no controller rate here. Table 3 defaults; the laws are in
-# src/hexrotor_control/hexrotor_control/control.py (eq. 53, 55, 58, 59). Values are checked by
-# control.validate_gain (negative / NaN -> error naming the parameter), also on live changes.
+# simulator's rate), so there is no controller rate here. Table 3 defaults; the laws are in
+# hexrotor_control/control/laws.py (eq. 53, 55, 58, 59). Values are checked by
+# control/parameters.py (negative / NaN -> error naming the parameter), also on live changes.
 position_controller:
   ros__parameters:
     damping_ratio: 0.7                     # xi (Table 3, eq. 53-54)

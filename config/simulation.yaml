@@ -5,7 +5,8 @@
 # ROS 2 parameter files cannot hold empty lists, so "no failures" is failure_rotors: [0].
 simulator:
   ros__parameters:
-    # How the node runs (hexrotor_sim.sim_config.RunConfig; the node docstring has the protocol).
+    # How the node runs (hexrotor_sim.sim_config.RunConfig; the lockstep protocol: docs/architecture.md).
+    # Read at start: a live change is validated and refused (restart the simulator to change it).
     mode: realtime                       # realtime (wall timer paces the physics) | lockstep
                                          # (one control period per rotor_cmd answering the last odom)
     control_rate: 200.0                  # Hz, odometry rate = one control period (5 ms)

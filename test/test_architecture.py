@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import ast
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -200,3 +201,15 @@ def test_launch_file_starts_the_shared_node_set() -> None:
                 and node.module == "hexrotor_bringup.node_set" for alias in node.names}
     assert {"NODES", "params_files"} <= imported
     assert any(isinstance(node, ast.FunctionDef) and node.name == "generate_launch_description" for node in tree.body)
+
+
+def test_the_module_map_in_docs_lists_every_module() -> None:
+    text = (ROOT / "docs/architecture.md").read_text()
+    section = text.split("## Module map", 1)[1].split("\n## ", 1)[0]
+    listed = set(re.findall(r"^- `([\w/.]+\.py)`", section, flags=re.MULTILINE))
+    actual = {str(path.relative_to(PACKAGE_DIRS[path.parts[len(ROOT.parts) + 1]].parent))
+              for path in modules().values() if path.name != "__init__.py"}
+    actual = {p.replace("hexrotor_control/", "", 1) if p.startswith("hexrotor_control/") else p for p in actual}
+    actual.add("launch/hexrotor.launch.py")
+    assert sorted(listed - actual) == [], "listed in docs/architecture.md but not in the tree"
+    assert sorted(actual - listed) == [], "in the tree but missing from the module map of docs/architecture.md"

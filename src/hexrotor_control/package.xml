@@ -3,7 +3,7 @@
 <package format="3">
   <name>hexrotor_control</name>
   <version>0.1.0</version>
-  <description>Math core (airframe, effectiveness, allocation, control laws, frames) and the position_controller, attitude_controller, allocator and mavlink_bridge nodes of the hexrotor; the hexrotor command-line tool.</description>
+  <description>The hexrotor runtime on the vehicle: model (airframe, geometry, frames, effectiveness, parameters), control laws, allocation, and the position_controller, attitude_controller and allocator nodes with the one message boundary. (A MAVLink bridge node is planned.)</description>
   <maintainer email="maintainers@hexrotor.dev">hexrotor maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -18,7 +18,6 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-pymavlink</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

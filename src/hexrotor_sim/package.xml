@@ -3,7 +3,7 @@
 <package format="3">
   <name>hexrotor_sim</name>
   <version>0.1.0</version>
-  <description>Rigid-body dynamics core and the simulator node of the hexrotor; launch files for the node set.</description>
+  <description>Rigid-body dynamics core, the simulator node and the in-process closed loop of the hexrotor.</description>
   <maintainer email="maintainers@hexrotor.dev">hexrotor maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -20,8 +20,6 @@
   <exec_depend>python3-yaml</exec_depend>
 
   <exec_depend>hexrotor_control</exec_depend>
-  <exec_depend>launch</exec_depend>
-  <exec_depend>launch_ros</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

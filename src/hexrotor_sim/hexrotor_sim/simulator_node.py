@@ -38,20 +38,13 @@ realtime
     the latest command, then publishes (wall clock even with ``use_sim_time``: this node is the
     clock source).
 
-lockstep (the allocator stamps each rotor_cmd with the odometry stamp it answers)
-    1. Publish odom(t_k), stamp t_k.
-    2. A rotor_cmd stamped exactly t_k is applied: advance one control period, k += 1, go to 1.
-       A valid rotor_cmd with any other stamp only becomes the latest command.
-    3. Before the FIRST answer: odom(t_0) is republished every ``lockstep_timeout`` (wall) with
-       a throttled "waiting for the control chain" info; the physics does not move.
-    4. After it: no answer within ``lockstep_timeout`` (wall) of publishing odom(t_k) -> advance
-       anyway with the latest command, count it (status ``lockstep_timeouts``) and warn.
-    Waiting never blocks the executor: a steady-clock watchdog timer checks the deadline, the
-    advance itself runs in the rotor_cmd callback. Each sample is measured once (noise drawn
-    once per step) and republished as is, so equal command sequences give bit-identical odometry.
+lockstep
+    One control period per ``rotor_cmd`` stamped with the current sample's stamp; the protocol
+    (first answer, republishing, timeouts) is in docs/architecture.md, "Lockstep".
 
 ``duration`` > 0: when the sim time reaches it the node logs, stops advancing and shuts its
-context down, so the process exits 0.
+context down, so the process exits 0. Live parameter changes are validated, then refused: every
+parameter is read at start.
 """
 from __future__ import annotations
 

@@ -23,7 +23,7 @@ ROTOR_KINDS: tuple[str, ...] = ("fixed_pitch", "variable_pitch")
 PREFIX = "airframe."
 DEFAULT_GRAVITY = 9.81  # m/s^2, when the file gives none
 # Every key of an airframe file (under ``airframe.``). Required: all but ``name``, ``gravity``,
-# ``safe_command`` (default: command_min clipped to 0), ``rotor_inertia`` and ``torque_offset``
+# ``safe_command`` (default: 0 clipped into the command range), ``rotor_inertia`` and ``torque_offset``
 # (default 0); ``fixed_speed`` only for variable pitch. Nodes declare exactly these.
 KEYS: tuple[str, ...] = (
     "name", "rotor_kind", "mass", "gravity", "inertia", "rotor_positions", "rotor_axes", "rotor_spins",

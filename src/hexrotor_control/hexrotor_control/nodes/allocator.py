@@ -71,8 +71,9 @@ class AllocatorNode(Node):
         self._rotor_pub = self.create_publisher(RotorCommand, "rotor_cmd", STREAM_QOS)
         self._status_pub = self.create_publisher(AllocationStatus, "allocation/status", STATUS_QOS)
         self.create_subscription(Odometry, "odom", self._on_odom, STREAM_QOS)
-        self.create_subscription(WrenchStamped, "force_cmd", self._on_force, STREAM_QOS)
-        self.create_subscription(WrenchStamped, "torque_cmd", self._on_torque, STREAM_QOS)
+        for topic in ("force_cmd", "torque_cmd"):
+            self.create_subscription(WrenchStamped, topic, lambda msg, topic=topic: self._on_wrench(msg, topic),
+                                     STREAM_QOS)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._watchdog = self._make_watchdog()
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -95,21 +96,20 @@ class AllocatorNode(Node):
             self.get_logger().info("odometry stamp went back in time: pairing restarted", throttle_duration_sec=1.0)
         self._try_allocate()
 
-    def _on_force(self, msg: WrenchStamped) -> None:
-        parsed = parse_or_reject(self, lambda: wrench_from_msg(msg, "force_cmd", self.settings.world_frame),
-                                 "force_cmd", KEEPING)
-        if parsed is not None:
-            self.arrivals.feed("force_cmd", steady_now())
-            self.pairing.add_force(parsed[0], parsed[1])
-            self._try_allocate()
-
-    def _on_torque(self, msg: WrenchStamped) -> None:
-        parsed = parse_or_reject(self, lambda: wrench_from_msg(msg, "torque_cmd", self.settings.body_frame),
-                                 "torque_cmd", KEEPING)
-        if parsed is not None:
-            self.arrivals.feed("torque_cmd", steady_now())
-            self.pairing.add_torque(parsed[0], parsed[2])
-            self._try_allocate()
+    def _on_wrench(self, msg: WrenchStamped, topic: str) -> None:
+        """force_cmd (world force, frame ``world_frame``) or torque_cmd (body torque, ``body_frame``)."""
+        force = topic == "force_cmd"
+        frame = self.settings.world_frame if force else self.settings.body_frame
+        parsed = parse_or_reject(self, lambda: wrench_from_msg(msg, topic, frame), topic, KEEPING)
+        if parsed is None:
+            return
+        stamp, force_value, torque_value = parsed
+        self.arrivals.feed(topic, steady_now())
+        if force:
+            self.pairing.add_force(stamp, force_value)
+        else:
+            self.pairing.add_torque(stamp, torque_value)
+        self._try_allocate()
 
     # ---------------------------------------------------------------- watchdog
     @staticmethod
