@@ -8,6 +8,7 @@ the node's own section), so the files are the one source of truth; ``--params-fi
 from __future__ import annotations
 
 import math
+import os
 import signal
 import sys
 import threading
@@ -132,7 +133,8 @@ def node_main(node_factory: Callable[[], Node], args: list[str] | None = None) -
         while not stop.is_set() and node.context.ok():
             executor.spin_once(timeout_sec=0.1)
     except (ValueError, OSError) as exc:  # bad configuration: say so, no traceback
-        print(f"{getattr(node, 'get_name', lambda: 'node')()}: {exc}", file=sys.stderr)
+        name = node.get_name() if node is not None else os.path.basename((args or sys.argv or ["node"])[0])
+        print(f"{name}: {exc}", file=sys.stderr)
         status = 2
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
