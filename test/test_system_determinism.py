@@ -13,6 +13,7 @@ import os
 
 import numpy as np
 import pytest
+from conftest import next_domain_id
 from hexrotor_bringup.analysis.scenarios import START, TRANSLATION_STEP, step_axis
 from hexrotor_bringup.flight import Flight, fly_node_set
 
@@ -24,10 +25,11 @@ FLIGHT = Flight("VIII.B (8 s)", "paper_hexrotor", TRANSLATION_STEP, False,
 
 @pytest.fixture(scope="module")
 def lockstep_runs(tmp_path_factory):
-    log = open(tmp_path_factory.mktemp("flights") / "nodes.log", "wb")
-    runs = [fly_node_set(FLIGHT, f"/determinism{os.getpid()}_{i}", log, mode="lockstep") for i in range(2)]
-    log.close()
-    return runs
+    # Module scope runs before the per-test domain fixture: take a domain of its own here.
+    with pytest.MonkeyPatch.context() as env, open(tmp_path_factory.mktemp("flights") / "nodes.log", "wb") as log:
+        env.setenv("ROS_DOMAIN_ID", str(next_domain_id()))
+        env.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        return [fly_node_set(FLIGHT, f"/determinism{os.getpid()}_{i}", log, mode="lockstep") for i in range(2)]
 
 
 def test_two_lockstep_runs_give_identical_odometry(ros_domain_id, lockstep_runs) -> None:
