@@ -17,7 +17,7 @@ from hexrotor_control.model.airframe import load_airframe
 from hexrotor_control.model.geometry import level_attitude
 from hexrotor_control.model.params import airframe_path
 from hexrotor_control.nodes.common import RECORDED_STREAM_QOS, SETPOINT_QOS
-from hexrotor_control.nodes.convert import fill_quaternion, odom_from_msg, rotor_state_from_msg, stamp_ns
+from hexrotor_control.nodes.convert import odom_from_msg, pose_setpoint_to_msg, rotor_state_from_msg, stamp_ns
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
@@ -62,12 +62,7 @@ def fly_node_set(flight: Flight, namespace: str, log, mode: str = "lockstep") ->
     node.create_subscription(JointState, "rotor_state", lambda m: rotors.append(
         (stamp_ns(m.header.stamp), rotor_state_from_msg(m, airframe))), RECORDED_STREAM_QOS)
     setpoint = node.create_publisher(PoseStamped, "setpoint/pose", SETPOINT_QOS)
-    msg = PoseStamped()
-    msg.header.frame_id = "odom"
-    p = START + flight.step
-    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in p)
-    fill_quaternion(msg.pose.orientation, target_attitude)
-    setpoint.publish(msg)
+    setpoint.publish(pose_setpoint_to_msg(START + flight.step, target_attitude))
     params = [*flight.params, f"simulator:duration:={flight.duration}", f"simulator:mode:={mode}",
               "simulator:start_hovering:=true", "simulator:start_subscribers:=4",
               f"simulator:simulation.initial_position:=[{START[0]},{START[1]},{START[2]}]"]

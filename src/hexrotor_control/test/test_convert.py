@@ -17,6 +17,7 @@ from hexrotor_control.nodes.convert import (  # noqa: E402
     odom_from_msg,
     odom_to_msg,
     pose_setpoint_from_msg,
+    pose_setpoint_to_msg,
     rotor_command_from_msg,
     rotor_command_to_msg,
     rotor_state_from_msg,
@@ -87,3 +88,12 @@ def test_rotor_messages_round_trip(airframe) -> None:
                                       "exact", "", 1e-4)
     assert status.header.stamp == command.header.stamp and list(status.saturated) == (values > 0.2).tolist()
     assert (status.demanded.torque.z, status.achieved.force.x) == (5.0, -0.0)
+
+
+def test_pose_setpoint_round_trip_and_the_level_request() -> None:
+    q = Rotation.from_rotvec([0.1, 0.2, 0.3]).as_quat()
+    msg = pose_setpoint_to_msg([1.0, -1.7, 5.0], q, 42)
+    assert msg.header.frame_id == "odom" and msg.header.stamp.nanosec == 42
+    decoded = pose_setpoint_from_msg(msg)
+    assert decoded.position.tolist() == [1.0, -1.7, 5.0] and decoded.attitude.tolist() == q.tolist()
+    assert pose_setpoint_from_msg(pose_setpoint_to_msg([0.0, 0.0, 1.0], None)).attitude is None  # level, current yaw

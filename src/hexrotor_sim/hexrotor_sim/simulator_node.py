@@ -50,7 +50,7 @@ from __future__ import annotations
 
 import time
 
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from hexrotor_control.nodes.common import (
     RECORDED_STREAM_QOS,
@@ -65,6 +65,8 @@ from hexrotor_control.nodes.common import (
 )
 from hexrotor_control.nodes.convert import (
     BODY_FRAME,
+    clock_to_msg,
+    diagnostic_status_to_msg,
     odom_to_msg,
     rotor_command_from_msg,
     rotor_state_to_msg,
@@ -277,10 +279,7 @@ class SimulatorNode(Node):
         odom = odom_to_msg(stamp, self.simulator.measure().vehicle_state())
         wrench = self.simulator.applied_wrench
         applied = wrench_to_msg(stamp, BODY_FRAME, wrench[:3], wrench[3:])
-        clock = None
-        if self._clock_pub is not None:
-            clock = ClockMsg()
-            clock.clock.sec, clock.clock.nanosec = divmod(stamp, 1_000_000_000)
+        clock = clock_to_msg(stamp) if self._clock_pub is not None else None
         self._outputs = (clock, rotor_state_to_msg(stamp, self.airframe, self.simulator.rotor_speeds), applied, odom)
 
     def _publish_outputs(self) -> None:
@@ -294,18 +293,14 @@ class SimulatorNode(Node):
         self._odom_pub.publish(odom)
 
     def publish_status(self) -> None:
-        status = DiagnosticStatus()
-        status.name = self.get_fully_qualified_name()
-        status.hardware_id = self.airframe.name
-        status.level = DiagnosticStatus.WARN if self._lockstep_timeouts else DiagnosticStatus.OK
         if self._finished:
-            status.message = "finished (duration reached)"
+            message = "finished (duration reached)"
         elif self.waiting:
-            status.message = "waiting for the control chain"
+            message = "waiting for the control chain"
         else:
-            status.message = f"{self.run.mode}: running"
+            message = f"{self.run.mode}: running"
         if self._lockstep_timeouts:
-            status.message += f"; {self._lockstep_timeouts} lockstep timeouts"
+            message += f"; {self._lockstep_timeouts} lockstep timeouts"
         values = {
             "mode": self.run.mode,
             "sim_time": f"{self.sim_time_ns * 1e-9:.9f}",
@@ -315,7 +310,8 @@ class SimulatorNode(Node):
             "waiting": str(self.waiting).lower(),
             "control_rate": f"{1e9 / self._period_ns:g}",
         }
-        status.values = [KeyValue(key=key, value=value) for key, value in values.items()]
+        status = diagnostic_status_to_msg(self.get_fully_qualified_name(), self.airframe.name,
+                                          bool(self._lockstep_timeouts), message, values)
         self._status_pub.publish(status)
 
 

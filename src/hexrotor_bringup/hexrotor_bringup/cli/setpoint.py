@@ -37,21 +37,14 @@ def run_setpoint(args: argparse.Namespace) -> int:
     import rclpy
     from geometry_msgs.msg import PoseStamped
     from hexrotor_control.nodes.common import SETPOINT_QOS
+    from hexrotor_control.nodes.convert import pose_setpoint_to_msg
 
     rclpy.init()
     node = rclpy.create_node("hexrotor_setpoint", namespace=args.namespace)
     try:
         publisher = node.create_publisher(PoseStamped, "setpoint/pose", SETPOINT_QOS)
-        msg = PoseStamped()
-        msg.header.frame_id = "odom"
-        msg.header.stamp = node.get_clock().now().to_msg()
-        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = args.position
-        if args.attitude:
-            o = msg.pose.orientation
-            o.x, o.y, o.z, o.w = args.attitude
-        else:
-            msg.pose.orientation.w = 0.0  # all-zero: "level, current yaw"
-        publisher.publish(msg)
+        msg = pose_setpoint_to_msg(args.position, args.attitude, node.get_clock().now().nanoseconds)
+        publisher.publish(msg)  # no --attitude: all-zero quaternion, "level, current yaw"
         deadline = time.monotonic() + args.wait
         while publisher.get_subscription_count() < args.expect and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)

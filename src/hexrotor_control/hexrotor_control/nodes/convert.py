@@ -2,7 +2,7 @@
 
 Every conversion of every message the nodes exchange lives here: odometry, wrenches, pose and
 trajectory setpoints, ``hexrotor_msgs/RotorCommand``, ``hexrotor_msgs/AllocationStatus`` and the
-simulator's ``rotor_state``. ``nav_msgs/Odometry`` follows REP-105: pose in ``odom`` (ENU),
+simulator's ``rotor_state``, ``/clock`` and status. ``nav_msgs/Odometry`` follows REP-105: pose in ``odom`` (ENU),
 twist in the child frame ``base_link`` — so the linear velocity on the wire is body-axes and is
 rotated to world here. Quaternions on the wire and in the core are both x, y, z, w (body ->
 world): no reordering. Every ``*_from_msg`` validates (finite numbers, unit quaternion, frame
@@ -14,8 +14,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Quaternion, Vector3, WrenchStamped
 from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
@@ -253,3 +255,30 @@ def rotor_state_to_msg(ns: int, airframe: Airframe, rotors: np.ndarray) -> Joint
 def rotor_state_from_msg(msg: JointState, airframe: Airframe) -> np.ndarray:
     """The actual rotor states of a rotor_state message (rad/s, or rad for variable pitch)."""
     return np.array(msg.position if airframe.rotor_kind == "variable_pitch" else msg.velocity, dtype=float)
+
+
+def pose_setpoint_to_msg(position: np.ndarray, attitude: np.ndarray | None, ns: int = 0) -> PoseStamped:
+    """A pose setpoint in ``odom``; ``attitude`` None sends the all-zero quaternion ("level, current yaw")."""
+    msg = PoseStamped()
+    set_stamp(msg.header, ns)
+    msg.header.frame_id = WORLD_FRAME
+    p = msg.pose.position
+    p.x, p.y, p.z = (float(v) for v in position)
+    fill_quaternion(msg.pose.orientation, np.zeros(4) if attitude is None else attitude)
+    return msg
+
+
+def clock_to_msg(ns: int) -> ClockMsg:
+    msg = ClockMsg()
+    msg.clock.sec, msg.clock.nanosec = divmod(int(ns), 1_000_000_000)
+    return msg
+
+
+def diagnostic_status_to_msg(name: str, hardware_id: str, warn: bool, message: str,
+                             values: dict[str, str]) -> DiagnosticStatus:
+    """A node status: level WARN or OK, a message, key/value pairs."""
+    msg = DiagnosticStatus()
+    msg.name, msg.hardware_id, msg.message = name, hardware_id, message
+    msg.level = DiagnosticStatus.WARN if warn else DiagnosticStatus.OK
+    msg.values = [KeyValue(key=key, value=value) for key, value in values.items()]
+    return msg
