@@ -95,5 +95,6 @@ def test_pose_setpoint_round_trip_and_the_level_request() -> None:
     msg = pose_setpoint_to_msg([1.0, -1.7, 5.0], q, 42)
     assert msg.header.frame_id == "odom" and msg.header.stamp.nanosec == 42
     decoded = pose_setpoint_from_msg(msg)
-    assert decoded.position.tolist() == [1.0, -1.7, 5.0] and decoded.attitude.tolist() == q.tolist()
+    assert decoded.position.tolist() == [1.0, -1.7, 5.0]
+    np.testing.assert_allclose(decoded.attitude, q, rtol=0, atol=1e-15)  # renormalised on the way in
     assert pose_setpoint_from_msg(pose_setpoint_to_msg([0.0, 0.0, 1.0], None)).attitude is None  # level, current yaw
