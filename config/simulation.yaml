@@ -11,8 +11,10 @@ simulator:
                                          # (one control period per rotor_cmd answering the last odom)
     control_rate: 200.0                  # Hz, odometry rate = one control period (5 ms)
     publish_clock: false                 # publish /clock (sim time) for nodes with use_sim_time
-    lockstep_timeout: 1.0                # s wall, lockstep: wait this long for an answer, then
-                                         # advance anyway with the last command and report it
+    lockstep_timeout: 1.0                # s wall, lockstep: no answer this long -> republish the sample,
+                                         # warn and count it (simulator/status), and keep waiting
+    lockstep_advance_on_timeout: false   # true: advance with the last command instead (the run then
+                                         # depends on wall time; for interactive use only)
     start_hovering: false                # true: rotors start at the level-hover commands of the
                                          # initial attitude (initial_position may then be in the air)
     duration: 0.0                        # s of sim time after which the node exits 0; 0 = forever

@@ -16,9 +16,11 @@ from geometry_msgs.msg import PoseStamped
 from hexrotor_control.model.airframe import load_airframe
 from hexrotor_control.model.geometry import level_attitude
 from hexrotor_control.model.params import airframe_path
+from hexrotor_control.model.state import VehicleState
 from hexrotor_control.nodes.common import RECORDED_STREAM_QOS, SETPOINT_QOS
 from hexrotor_control.nodes.convert import odom_from_msg, pose_setpoint_to_msg, rotor_state_from_msg, stamp_ns
 from nav_msgs.msg import Odometry
+from rclpy.duration import Duration
 from sensor_msgs.msg import JointState
 
 from hexrotor_bringup.analysis.scenarios import START, attitude_step_target
@@ -55,12 +57,13 @@ def fly_node_set(flight: Flight, namespace: str, log, mode: str = "lockstep") ->
     node = rclpy.create_node("demo", namespace=namespace, context=context)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    samples: list[tuple[int, np.ndarray, np.ndarray]] = []
-    node.create_subscription(Odometry, "odom", lambda m: samples.append(_sample(m)), RECORDED_STREAM_QOS)
-    rotors: list[tuple[int, np.ndarray]] = []  # actual rotor commands (rad/s, or pitch rad)
+    # By stamp, the first copy kept: a republished sample (lockstep) is one sample.
+    samples: dict[int, VehicleState] = {}
+    node.create_subscription(Odometry, "odom", lambda m: samples.setdefault(*odom_from_msg(m)), RECORDED_STREAM_QOS)
+    rotors: dict[int, np.ndarray] = {}  # actual rotor states (rad/s, or pitch rad)
     pitch = airframe.rotor_kind == "variable_pitch"
-    node.create_subscription(JointState, "rotor_state", lambda m: rotors.append(
-        (stamp_ns(m.header.stamp), rotor_state_from_msg(m, airframe))), RECORDED_STREAM_QOS)
+    node.create_subscription(JointState, "rotor_state", lambda m: rotors.setdefault(
+        stamp_ns(m.header.stamp), rotor_state_from_msg(m, airframe)), RECORDED_STREAM_QOS)
     setpoint = node.create_publisher(PoseStamped, "setpoint/pose", SETPOINT_QOS)
     setpoint.publish(pose_setpoint_to_msg(START + flight.step, target_attitude))
     params = [*flight.params, f"simulator:duration:={flight.duration}", f"simulator:mode:={mode}",
@@ -69,33 +72,32 @@ def fly_node_set(flight: Flight, namespace: str, log, mode: str = "lockstep") ->
     chain = _up(["position_controller", "attitude_controller", "allocator"], flight.airframe, params, namespace, log)
     simulator = None
     try:
-        _spin_until(executor, lambda: setpoint.get_subscription_count() >= 2, 20.0, "controllers to subscribe")
-        _spin_until(executor, lambda: False, 0.5, None)  # let the transient-local setpoint be delivered
+        _spin_until(executor, lambda: setpoint.get_subscription_count() >= 2, 60.0, "controllers to subscribe")
+        # Both controllers hold the setpoint (reliable: acknowledged) before the first odometry exists.
+        if not setpoint.wait_for_all_acked(Duration(seconds=60.0)):
+            raise RuntimeError("the controllers did not acknowledge the setpoint")
         simulator = _up(["simulator"], flight.airframe, params, namespace, log)
-        deadline = time.monotonic() + 60.0 + 10.0 * flight.duration
+        deadline = time.monotonic() + 120.0 + 20.0 * flight.duration
         while simulator.poll() is None and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-        _spin_until(executor, lambda: False, 0.3, None)
         if simulator.poll() is None:
             raise RuntimeError("simulator did not finish in time")
+        last = round(flight.duration * 1e9)  # the simulator exits once it has published this stamp
+        _spin_until(executor, lambda: samples and max(samples) >= last and rotors and max(rotors) >= last, 30.0,
+                    "the last odometry sample")
     finally:
         if simulator is not None:
             _stop(simulator)
         _stop(chain)
         node.destroy_node()
         context.try_shutdown()
-    t = np.array([s[0] for s in samples]) * 1e-9
-    order = np.argsort(t, kind="stable")
-    rotors.sort(key=lambda r: r[0])
-    return {"rotor_start": rotors[0][1] if rotors else None, "rotor_end": rotors[-1][1] if rotors else None,
-            "rotor_unit": "rad" if pitch else "rad/s",
-            "time": t[order], "position": np.array([s[1] for s in samples])[order],
-            "attitude": np.array([s[2] for s in samples])[order], "target_attitude": target_attitude}
-
-
-def _sample(msg: Odometry) -> tuple[int, np.ndarray, np.ndarray]:
-    _, state = odom_from_msg(msg)
-    return stamp_ns(msg.header.stamp), state.position, state.attitude
+    stamps = sorted(samples)
+    states = [samples[s] for s in stamps]
+    return {"rotor_start": rotors[min(rotors)] if rotors else None, "rotor_end": rotors[max(rotors)] if rotors else None,
+            "rotor_unit": "rad" if pitch else "rad/s", "time": np.array(stamps) * 1e-9,
+            "position": np.array([s.position for s in states]), "velocity": np.array([s.velocity for s in states]),
+            "attitude": np.array([s.attitude for s in states]),
+            "angular_velocity": np.array([s.angular_velocity for s in states]), "target_attitude": target_attitude}
 
 
 def _spin_until(executor, predicate, timeout: float, what: str | None) -> None:

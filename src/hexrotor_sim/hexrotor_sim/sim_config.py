@@ -39,7 +39,10 @@ How the simulator node runs (no ``simulation.`` prefix; :class:`RunConfig`,
 ``control_rate``      Hz, odometry publish rate = one control period (default 200); the period
                       is rounded to whole nanoseconds so that stamps are exact
 ``publish_clock``     bool, publish ``/clock`` (sim time) (default false)
-``lockstep_timeout``  s wall, lockstep: how long to wait for an answer (default 1.0)
+``lockstep_timeout``  s wall, lockstep: after this long without an answer the sample is republished
+                      and the wait reported (default 1.0)
+``lockstep_advance_on_timeout``  bool, lockstep: advance with the latest command after a timeout
+                      instead of waiting on (default false: runs stay deterministic)
 ``start_hovering``    bool, start with the rotors at the level-hover commands of the initial
                       attitude (:func:`hover_start_state`) (default false)
 ``duration``          s sim time after which the node exits 0; 0 = run forever (default 0)
@@ -265,6 +268,7 @@ class RunConfig:
     start_hovering: bool = False
     duration: float = 0.0  # s sim time, 0 = forever
     start_subscribers: int = 0  # wait for this many odom subscribers before the first sample
+    lockstep_advance_on_timeout: bool = False  # explicit opt-in: a late answer then changes the run
 
     def __post_init__(self) -> None:
         choice("mode", self.mode, RUN_MODES)
@@ -292,6 +296,7 @@ def default_run_params() -> dict[str, Any]:
         "control_rate": defaults.control_rate,
         "publish_clock": defaults.publish_clock,
         "lockstep_timeout": defaults.lockstep_timeout,
+        "lockstep_advance_on_timeout": defaults.lockstep_advance_on_timeout,
         "start_hovering": defaults.start_hovering,
         "duration": defaults.duration,
         "start_subscribers": defaults.start_subscribers,
@@ -311,6 +316,8 @@ def run_config_from_params(params: Mapping[str, Any]) -> RunConfig:
         publish_clock=boolean("publish_clock", _run_value(params, "publish_clock")),
         lockstep_timeout=number("lockstep_timeout", _run_value(params, "lockstep_timeout"), minimum=0.0,
                                 exclusive=True, unit="s"),
+        lockstep_advance_on_timeout=boolean("lockstep_advance_on_timeout",
+                                            _run_value(params, "lockstep_advance_on_timeout")),
         start_hovering=boolean("start_hovering", _run_value(params, "start_hovering")),
         duration=number("duration", _run_value(params, "duration"), minimum=0.0, unit="s"),
         start_subscribers=integer("start_subscribers", _run_value(params, "start_subscribers"), minimum=0),

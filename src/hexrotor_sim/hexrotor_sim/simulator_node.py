@@ -135,7 +135,7 @@ class SimulatorNode(Node):
         self._wrench_pub = self.create_publisher(WrenchStamped, "applied_wrench", STREAM_QOS)
         self._status_pub = self.create_publisher(DiagnosticStatus, "simulator/status", STATUS_QOS)
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS) if self.run.publish_clock else None
-        self.create_subscription(RotorCommand, "rotor_cmd", self._on_rotor_cmd, STREAM_QOS)
+        self._rotor_cmd_sub = self.create_subscription(RotorCommand, "rotor_cmd", self._on_rotor_cmd, STREAM_QOS)
 
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         if self.run.mode == REALTIME:
@@ -145,7 +145,8 @@ class SimulatorNode(Node):
         self.create_timer(STATUS_PERIOD, self.publish_status, clock=wall)
 
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self._started = self.run.start_subscribers == 0
+        # Lockstep starts only when the loop is matched both ways: odom readers and a rotor_cmd writer.
+        self._started = self.run.start_subscribers == 0 and self.run.mode != LOCKSTEP
         if self._started:
             self._start()
         else:
@@ -193,6 +194,11 @@ class SimulatorNode(Node):
         return self._rejected_commands
 
     @property
+    def started(self) -> bool:
+        """The first sample has been published (lockstep: the loop was matched both ways)."""
+        return self._started
+
+    @property
     def finished(self) -> bool:
         """``duration`` reached: no more advancing."""
         return self._finished
@@ -209,9 +215,11 @@ class SimulatorNode(Node):
         self._publish_outputs()
 
     def _on_start_check(self) -> None:
-        if self._odom_pub.get_subscription_count() >= self.run.start_subscribers:
+        readers = self._odom_pub.get_subscription_count()
+        writers = self._rotor_cmd_sub.get_publisher_count()
+        if readers >= self.run.start_subscribers and (self.run.mode != LOCKSTEP or writers >= 1):
             self.destroy_timer(self._start_timer)
-            self.get_logger().info(f"{self._odom_pub.get_subscription_count()} odom subscribers: starting")
+            self.get_logger().info(f"{readers} odom subscribers, {writers} rotor_cmd publishers: starting")
             self._start()
 
     # ------------------------------------------------------------------ inputs
@@ -245,11 +253,18 @@ class SimulatorNode(Node):
             self._publish_outputs()
             return
         self._lockstep_timeouts += 1
+        if self.run.lockstep_advance_on_timeout:
+            outcome = "advanced with the last command (lockstep_advance_on_timeout)"
+        else:
+            outcome = "republished it and waiting on"
         self.get_logger().warning(
             f"lockstep timeout: no rotor_cmd answered odom at {self.sim_time_ns * 1e-9:.3f} s within "
-            f"{self.run.lockstep_timeout:g} s; advanced with the last command ({self._lockstep_timeouts} timeouts)",
+            f"{self.run.lockstep_timeout:g} s; {outcome} ({self._lockstep_timeouts} timeouts)",
             throttle_duration_sec=LOG_THROTTLE)
-        self._advance()
+        if self.run.lockstep_advance_on_timeout:
+            self._advance()
+        else:
+            self._publish_outputs()  # the same sample again: receivers treat a repeated stamp as one
         self.publish_status()
 
     def _watchdog_period(self) -> float:

@@ -134,6 +134,8 @@ class Rig(NodeRig):
         odom_pub = next(p for p in node.publishers if p.topic_name.endswith("/odom"))
         self.spin_until(lambda: self.rotor_cmd.get_subscription_count() >= 1
                         and odom_pub.get_subscription_count() >= 1, what="simulator and probe to match")
+        if node.run.start_subscribers <= 1:
+            self.spin_until(lambda: node.started, what="the simulator's first sample")
         return node
 
     def odom_at(self, stamp: int) -> list[Odometry]:
@@ -325,18 +327,32 @@ def test_lockstep_waits_for_the_chain_then_reports_timeouts(rig: Rig) -> None:
     a, b = np.full(6, 600.0), np.full(6, 450.0)
     rig.rotor_cmd.publish(rotor_cmd(0, a))
     rig.rotor_cmd.publish(rotor_cmd(123, b))  # not an answer: only the latest command
-    rig.spin_until(lambda: rig.odom_at(2 * PERIOD), what="odom(t_2) after a timeout")
-    assert node.lockstep_timeouts >= 1
-    expected = core_run([a, b], SimulationConfig(noise=noise))
+    # No answer for t_1: reported and waited for (republished), never advanced past.
+    rig.spin_until(lambda: node.lockstep_timeouts >= 1 and len(rig.odom_at(PERIOD)) >= 2,
+                   what="odom(t_1) republished after a timeout")
+    assert node.steps == 1 and rig.latest_stamp() == PERIOD
+    expected = core_run([a], SimulationConfig(noise=noise))
     assert all(np.array_equal(position(m), expected[0]) for m in rig.odom_at(0))
-    np.testing.assert_array_equal(position(rig.odom_at(2 * PERIOD)[0]), expected[2])
+    assert all(np.array_equal(position(m), expected[1]) for m in rig.odom_at(PERIOD))  # the same sample again
     rig.spin_until(lambda: rig.simulator_logs(Log.WARN, "lockstep timeout"), what="timeout warning")
+    assert "waiting on" in rig.simulator_logs(Log.WARN, "lockstep timeout")[0].msg
     rig.spin_until(lambda: any(int(status_values(m)["lockstep_timeouts"]) >= 1 and m.level == DiagnosticStatus.WARN
                                for m in rig.status), what="timeout count in the status")
 
 
+def test_lockstep_advances_on_a_timeout_only_when_asked_to(rig: Rig) -> None:
+    node = rig.start(mode="lockstep", lockstep_timeout=0.3, lockstep_advance_on_timeout=True)
+    a, b = np.full(6, 600.0), np.full(6, 450.0)
+    rig.rotor_cmd.publish(rotor_cmd(0, a))
+    rig.rotor_cmd.publish(rotor_cmd(123, b))  # not an answer: only the latest command
+    rig.spin_until(lambda: rig.odom_at(2 * PERIOD), what="odom(t_2) after a timeout")
+    assert node.lockstep_timeouts >= 1
+    np.testing.assert_array_equal(position(rig.odom_at(2 * PERIOD)[0]), core_run([a, b])[2])  # advanced with b
+    rig.spin_until(lambda: rig.simulator_logs(Log.WARN, "advanced with the last command"), what="timeout warning")
+
+
 def test_bad_rotor_cmd_rejected_and_last_command_kept(rig: Rig) -> None:
-    node = rig.start(mode="lockstep", lockstep_timeout=0.4)
+    node = rig.start(mode="lockstep", lockstep_timeout=0.4, lockstep_advance_on_timeout=True)  # shows what is kept
     a = np.full(6, 600.0)
     rig.rotor_cmd.publish(rotor_cmd(0, a))
     rig.spin_until(lambda: rig.odom_at(PERIOD), what="odom(t_1)")

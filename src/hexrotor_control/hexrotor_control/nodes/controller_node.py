@@ -89,6 +89,7 @@ class ControllerNode(Node):
         self.output = self.create_publisher(WrenchStamped, output_topic, STREAM_QOS)
         self._steady = rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME)
         self._pending: Apply | None = None
+        self._last_answer: tuple[int, VehicleState, WrenchStamped] | None = None  # stamp, odometry, output
 
     # -- subclass interface
     def configure(self, params: Mapping[str, Any]) -> Apply:  # pragma: no cover - abstract
@@ -121,6 +122,10 @@ class ControllerNode(Node):
         stamp, state = parsed
         if self.watchdog.feed("odometry", steady_now()):
             self.get_logger().info("odom fresh again: output resumed")
+        last = self._last_answer
+        if last is not None and last[0] == stamp and _same_state(last[1], state):
+            self.output.publish(last[2])  # a republished sample (lockstep): the same answer, no new state
+            return
         self.tracker.odometry(stamp, state)
         reference = self.tracker.sample(stamp)
         try:
@@ -129,6 +134,7 @@ class ControllerNode(Node):
         except ValueError as exc:
             self.get_logger().warning(f"no output for odom at {stamp * 1e-9:.3f} s: {exc}", throttle_duration_sec=1.0)
             return
+        self._last_answer = (stamp, state, out)
         self.output.publish(out)
 
     def _on_pose(self, msg: PoseStamped) -> None:
@@ -184,6 +190,11 @@ class ControllerNode(Node):
     def _configure_base(self, params: Mapping[str, Any]) -> Apply:
         timeout = check_parameter("odom_timeout", params["odom_timeout"])
         return lambda: self.watchdog.timeouts.update(odometry=timeout)
+
+
+def _same_state(a: VehicleState, b: VehicleState) -> bool:
+    return all(np.array_equal(getattr(a, f), getattr(b, f)) for f in ("position", "velocity", "attitude",
+                                                                       "angular_velocity"))
 
 
 def _check_finite(msg: WrenchStamped) -> None:
