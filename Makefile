@@ -4,11 +4,12 @@ SHELL := /bin/bash
 ACTIVATE := source ros2_ws/activate
 PYTEST_ARGS ?=
 
-.PHONY: setup test demo bench clean help
+.PHONY: setup test test-load demo bench clean help
 
 help:
 	@echo "make setup  - venv + pinned ROS 2 Jazzy wheels (or a sourced Jazzy) + colcon build"
 	@echo "make test   - set up if needed, then run every test (unit, rclpy, system)"
+	@echo "make test-load - the rclpy and system tests while a CPU load keeps every core busy"
 	@echo "make demo   - set up if needed, then fly the paper's maneuvers in simulation"
 	@echo "make bench  - set up if needed, then run the benchmarks (results in docs/benchmarks/)"
 	@echo "make clean  - remove the venv and the colcon build/install/log trees"
@@ -18,6 +19,9 @@ setup:
 
 test: setup
 	@$(ACTIVATE) && bash scripts/run_tests.sh $(PYTEST_ARGS)
+
+test-load: setup
+	@$(ACTIVATE) && bash scripts/run_tests_under_load.sh $(PYTEST_ARGS)
 
 demo: setup
 	@$(ACTIVATE) && python3 scripts/demo.py

@@ -1,11 +1,12 @@
-"""System test (issue 4, item 5): lockstep is deterministic; real time agrees with lockstep.
+"""System tests: lockstep is deterministic, equals the in-process chain, and real time agrees.
 
 The paper's Sec. VIII.B step (shortened to 8 s of simulated time to keep CI short) is flown
 twice in lockstep by the node set as separate processes over DDS: the odometry must be
-identical sample for sample. Flown once more in real time, its step figures must match the
-lockstep ones within the acceptance band of the paper comparison (zeta +-0.02, omega_n +-3 %):
-real time differs by scheduling — on a loaded 2-core machine a late command is held one more
-period (seen: omega_n +1.3 %).
+identical sample for sample, and equal to the in-process chain (hexrotor_sim.closed_loop) to
+1e-9 — so the figures `make demo` prints are the figures the in-process tests pin (VIII.C too).
+Flown once more in real time, its step figures must match the lockstep ones within a band
+(zeta +-0.02, omega_n +-3 %): real time differs by scheduling — on a loaded 2-core machine a late
+command is held one more period (seen: omega_n +1.3 %).
 """
 from __future__ import annotations
 
@@ -13,9 +14,15 @@ import os
 
 import numpy as np
 import pytest
-from conftest import next_domain_id
-from hexrotor_bringup.analysis.scenarios import START, TRANSLATION_STEP, step_axis
+from hexrotor_bringup.analysis.scenarios import START, TRANSLATION_STEP, attitude_step_target, step_axis
 from hexrotor_bringup.flight import Flight, fly_node_set
+from hexrotor_control.model.airframe import load_airframe
+from hexrotor_control.model.geometry import level_attitude
+from hexrotor_control.model.params import airframe_path
+from hexrotor_sim.closed_loop import LoopSettings, Setpoint, fly_in_process
+from hexrotor_sim.sim_config import hover_state
+
+from conftest import next_domain_id
 
 pytestmark = pytest.mark.system
 
@@ -50,3 +57,38 @@ def test_real_time_metrics_match_lockstep(ros_domain_id, lockstep_runs, tmp_path
         assert abs(real.damping_ratio - lock.damping_ratio) <= 0.02
         assert abs(real.natural_frequency - lock.natural_frequency) <= 0.03 * lock.natural_frequency
         assert abs(real.overshoot - lock.overshoot) <= 0.01
+
+
+def _in_process(flight: Flight) -> dict[str, np.ndarray]:
+    """The same maneuver flown by the in-process chain (hexrotor_sim.closed_loop): the demo's numbers
+    and the in-process tests' numbers are one set only if the two traces agree."""
+    airframe = load_airframe(airframe_path(flight.airframe))
+    level = level_attitude(0.0, airframe)
+    target = attitude_step_target(airframe) if flight.attitude_step else level
+    reference = "slew" if "attitude_controller:reference.mode:=slew" in flight.params else "step"
+    return fly_in_process(airframe, [Setpoint(0.0, START + flight.step, target)], flight.duration,
+                          LoopSettings(attitude_reference=reference), initial=hover_state(airframe, START, level)).arrays()
+
+
+def _assert_same_trace(node: dict[str, np.ndarray], core: dict[str, np.ndarray]) -> None:
+    assert node["time"].shape == core["time"].shape  # every sample, once
+    np.testing.assert_allclose(node["time"], core["time"], rtol=0, atol=1e-12)
+    for key in ("position", "velocity", "attitude"):
+        np.testing.assert_allclose(node[key], core[key], rtol=0, atol=1e-9, err_msg=key)
+    np.testing.assert_allclose(node["angular_velocity"], core["body_rate"], rtol=0, atol=1e-9)
+
+
+def test_node_chain_equals_the_in_process_chain_viii_b(ros_domain_id, lockstep_runs) -> None:
+    _assert_same_trace(lockstep_runs[0], _in_process(FLIGHT))
+
+
+@pytest.mark.parametrize("flight", [
+    Flight("VIII.C bidirectional (5 s)", "paper_hexrotor_variable_pitch", np.zeros(3), True,
+           ("attitude_controller:reference.mode:=step",), 5.0),
+    Flight("VIII.C one-directional, slew (5 s)", "paper_hexrotor", np.zeros(3), True,
+           ("attitude_controller:reference.mode:=slew",), 5.0),
+], ids=["viii_c_bidirectional", "viii_c_slew"])
+def test_node_chain_equals_the_in_process_chain_viii_c(ros_domain_id, flight: Flight, tmp_path) -> None:
+    with open(tmp_path / "nodes.log", "wb") as log:
+        node = fly_node_set(flight, f"/chain{os.getpid()}_{flight.airframe}", log, mode="lockstep")
+    _assert_same_trace(node, _in_process(flight))

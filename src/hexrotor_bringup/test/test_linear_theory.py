@@ -24,7 +24,7 @@ def test_translational_with_lag_reproduces_paper_069_14() -> None:
     assert len(loop.poles) == 3 and np.all(loop.poles.real < 0)
 
 
-def test_attitude_loop_theory_vs_paper() -> None:
+def test_attitude_loop_theory_with_and_without_lag_differs_from_the_paper() -> None:
     """Small-angle attitude loop: no lag 0.316 / 1.987; lag 0.217 / 2.083; paper reports 0.25 / 1.85."""
     no_lag = lt.attitude_loop(motor_time_constant=0.0)
     assert no_lag.damping_ratio == pytest.approx(1 / math.sqrt(10))  # d / (2 sqrt(d e / 2)) = sqrt(d / 2e)

@@ -37,20 +37,25 @@ def translation():
     return _fly("paper_hexrotor", step=TRANSLATION_STEP, duration=15.0)
 
 
+# The figures README.md prints (make demo flies the node chain, which equals this in-process chain:
+# test/test_system_determinism.py). The tolerances are tight on purpose: every figure fails for a
+# motor lag of 0.08 s or 0.12 s instead of 0.1 s, and a 5 % change of any Table 3 gain fails at least
+# one figure of its loop (docs/paper-notes.md, "What the maneuver tests catch").
 @pytest.mark.parametrize("axis", [0, 1])
 def test_translation_step_matches_lagged_loop_theory(translation, axis: int) -> None:
     airframe, trace, _ = translation
     theory = translational_loop(0.7, 2 * np.pi * 0.2, airframe.motor_time_constant)
     result = step_axis(trace["time"], trace["position"][:, axis], START[axis], START[axis] + TRANSLATION_STEP[axis])
     assert abs(theory.damping_ratio - 0.693) < 0.001 and abs(theory.natural_frequency - 1.400) < 0.002
-    assert abs(result.damping_ratio - 0.693) <= 0.02  # paper 0.69
-    assert abs(result.natural_frequency - 1.400) <= 0.03 * 1.400  # paper 1.4
+    assert abs(result.damping_ratio - 0.693) <= 0.0015  # README 0.693 (paper 0.69)
+    assert abs(result.natural_frequency - 1.404) <= 0.004  # README 1.404 (paper 1.4, lagged theory 1.400)
+    assert abs(100 * result.overshoot - 4.8) <= 0.05  # README 4.8 %
     assert abs(result.steady_state_error) < 1e-4
 
 
 def test_translation_holds_altitude_and_attitude(translation) -> None:
     airframe, trace, target = translation
-    assert np.max(np.abs(trace["position"][:, 2] - START[2])) < 0.02
+    assert abs(1000 * np.max(np.abs(trace["position"][:, 2] - START[2])) - 5.70) <= 0.1  # README: Z within 5.7 mm
     assert np.degrees(attitude_error_angle(trace["attitude"], target).max()) < 0.5
     assert all(trace["feasible"])
 
@@ -61,10 +66,12 @@ def test_attitude_step_bidirectional_airframe_converges_without_infeasibility() 
     progress, angle = attitude_progress(trace["attitude"], level_attitude(0.0, airframe), target)
     result = step_axis(trace["time"], progress, 0.0, angle)
     theory = attitude_loop(2 * np.pi * 0.2, 2 * np.pi, airframe.motor_time_constant)
-    assert abs(result.damping_ratio - theory.damping_ratio) <= 0.02
-    assert abs(result.natural_frequency - theory.natural_frequency) <= 0.03 * theory.natural_frequency
+    assert abs(theory.damping_ratio - 0.217) < 0.001 and abs(theory.natural_frequency - 2.083) < 0.001
+    assert abs(result.damping_ratio - 0.216) <= 0.002  # README 0.216
+    assert abs(result.natural_frequency - 2.082) <= 0.004  # README 2.082
+    assert abs(100 * result.overshoot - 48.1) <= 0.2  # README 48 %
     error = np.degrees(attitude_error_angle(trace["attitude"], target))
-    assert error[-1] < 0.1
+    assert error[-1] < 0.01  # README 0.006 deg
     assert all(trace["feasible"])
     deviation = np.linalg.norm(trace["position"] - START, axis=1)
     assert deviation[-1] < 0.01 < deviation.max()  # the weak coupling the paper reports, then return
@@ -77,15 +84,19 @@ def test_attitude_step_plain_clipped_inverse_loses_the_vehicle() -> None:
     assert np.max(np.linalg.norm(trace["position"] - START, axis=1)) > 2.0
 
 
-@pytest.mark.parametrize("reference, max_excursion", [("step", 3.0), ("slew", 0.5)])
-def test_attitude_step_one_directional_is_kept(reference: str, max_excursion: float) -> None:
+# reference, README figures: excursion m (tolerance), altitude deviation m (tolerance), error after 10 s deg (tol.)
+@pytest.mark.parametrize("reference, excursion, altitude, after10", [
+    ("step", (2.12, 0.02), (0.021, 0.001), (0.39, 0.02)),  # (a) prioritized allocator
+    ("slew", (0.209, 0.005), (0.0034, 0.0003), (0.127, 0.005)),  # (b) the slew, the default
+])
+def test_attitude_step_one_directional_is_kept(reference: str, excursion, altitude, after10) -> None:
     _, trace, target = _fly("paper_hexrotor", attitude_step_target, allocation_method="auto",
                             attitude_reference=reference)
     t = trace["time"]
     error = np.degrees(attitude_error_angle(trace["attitude"], target))
-    assert np.all(error[t >= 10.0] < 0.5)
-    assert np.max(np.abs(trace["position"][:, 2] - START[2])) < 0.03
-    assert np.max(np.linalg.norm(trace["position"] - START, axis=1)) <= max_excursion
+    assert abs(error[t >= 10.0].max() - after10[0]) <= after10[1]
+    assert abs(np.max(np.abs(trace["position"][:, 2] - START[2])) - altitude[0]) <= altitude[1]
+    assert abs(np.max(np.linalg.norm(trace["position"] - START, axis=1)) - excursion[0]) <= excursion[1]
     if reference == "slew":
         assert all(trace["feasible"])  # (b): no infeasible command at all
     else:

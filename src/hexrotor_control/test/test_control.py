@@ -313,9 +313,10 @@ def test_step_without_slew_overshoots_about_48_percent_with_lag() -> None:
     assert 0.44 < overshoot < 0.50
 
 
-def test_paper_attitude_numbers_are_a_classical_reading_of_the_lagged_step() -> None:
+def test_yaw_channel_classical_reading_is_0_235_1_90_not_the_papers_0_25_1_85() -> None:
     """Sec. VIII.C reports zeta 0.25, omega_n 1.85. Overshoot + peak time of the yaw (pi/4) channel of the
-    full nonlinear step with the 0.1 s lag read 0.235 / 1.90; the dominant pair is 0.217 / 2.08."""
+    full nonlinear step with the 0.1 s lag read 0.235 / 1.90 (closer to the paper than the dominant pair,
+    0.217 / 2.08, but not equal to it: docs/paper-notes.md)."""
     q_start = geometry.level_attitude(0.0)
     euler = [math.pi / 8, 0.0, math.pi / 4]
     target = (Rotation.from_quat(q_start) * Rotation.from_euler("XYZ", euler)).as_quat()
@@ -326,6 +327,7 @@ def test_paper_attitude_numbers_are_a_classical_reading_of_the_lagged_step() -> 
     m = step_metrics(t, yaw, 0.0, euler[2])
     zeta, wn = second_order_from_peak(m.overshoot, m.peak_time)
     assert 0.23 < zeta < 0.24 and 1.88 < wn < 1.92
+    assert abs(zeta - 0.25) > 0.01 and abs(wn - 1.85) > 0.03  # the paper's figures are not reproduced
     fit = fit_second_order(t, yaw, 0.0, euler[2])
     assert abs(fit.damping_ratio - 0.217) < 0.01 and abs(fit.natural_frequency - 2.08) < 0.03
 

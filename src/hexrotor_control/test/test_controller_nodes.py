@@ -321,7 +321,9 @@ def test_nan_odometry_is_rejected_without_output(rig: Rig) -> None:
 
 # ---------------------------------------------------------------- staleness
 def test_stale_odometry_stops_output_and_fresh_odometry_resumes(rig: Rig) -> None:
-    overrides = [Parameter("odom_timeout", value=0.2), Parameter("use_sim_time", value=True),
+    # A generous timeout while odometry flows (a busy machine may be slow between two samples),
+    # then a short one set live: only the silence after the last sample can trip it.
+    overrides = [Parameter("odom_timeout", value=60.0), Parameter("use_sim_time", value=True),
                  Parameter("integral_gain", value=1.0)]
     node = rig.add(PositionControllerNode, parameter_overrides=overrides)  # no /clock: ROS time stands still
     rig.send_odom(T0, state(position=(0.0, 0.0, 0.0)))
@@ -329,6 +331,8 @@ def test_stale_odometry_stops_output_and_fresh_odometry_resumes(rig: Rig) -> Non
     for k in range(1, 6):
         rig.send_odom(T0 + k * DT, state(position=(0.0, 0.0, 0.0)))
     assert node.controller.integral[0] < 0.0
+    (result,) = node.set_parameters([Parameter("odom_timeout", value=0.2)])
+    assert result.successful
     count = len(rig.outputs["force_cmd"])
     log = rig.wait_log(node, "output stopped")
     assert log.level == Log.WARN and "0.2 s" in log.msg

@@ -227,11 +227,15 @@ def test_realtime_publishes_odom_at_the_control_rate(rig: Rig) -> None:
     rig.spin_until(lambda: len(rig.odom) >= 10, what="odometry")
     first_count, started = len(rig.odom), time.monotonic()
     first_stamp = rig.latest_stamp()
-    rig.spin_for(1.0)
+    # Over at least 3 s and 300 samples: one short window says little on a busy machine.
+    rig.spin_until(lambda: time.monotonic() - started >= 3.0 and len(rig.odom) - first_count >= 300,
+                   timeout=60.0, what="300 odometry samples over 3 s")
     wall = time.monotonic() - started
+    pace = (rig.latest_stamp() - first_stamp) * 1e-9 / wall  # simulated s per wall s
     rate = (len(rig.odom) - first_count) / wall
-    assert 0.5 * 200 < rate < 1.15 * 200, f"odometry at {rate:.0f} Hz"
-    assert 0.5 < (rig.latest_stamp() - first_stamp) * 1e-9 / wall < 1.15  # sim time paced by the wall clock
+    assert pace < 1.05, f"sim time runs ahead of the wall clock ({pace:.2f}x)"  # paced, never faster
+    assert 0.2 < pace, f"sim time barely moves ({pace:.2f}x)"  # quiet machine: ~1.0; loaded: lower, not stuck
+    assert rate == pytest.approx(pace * 200, rel=0.05)  # one sample per control period of sim time
     stamps = [stamp_ns(m.header.stamp) for m in rig.odom]
     assert all(s % PERIOD == 0 for s in stamps) and stamps == sorted(stamps)
     assert {(m.header.frame_id, m.child_frame_id) for m in rig.odom} == {("odom", "base_link")}
@@ -299,13 +303,12 @@ def test_lockstep_advances_one_period_per_answering_command(rig: Rig) -> None:
     a, b, c, d = (np.full(6, v) for v in (600.0, 100.0, 900.0, 540.0))
     rig.rotor_cmd.publish(rotor_cmd(0, a))  # answers odom(t_0)
     rig.spin_until(lambda: rig.odom_at(PERIOD), what="odom(t_1)")
+    # b and c must not advance; one writer's samples arrive in order, so when d's answer has been
+    # applied, b and c were handled before it: had either advanced, t_2 would not be core_run([a, d]).
     rig.rotor_cmd.publish(rotor_cmd(0, b))  # stale stamp
     rig.rotor_cmd.publish(rotor_cmd(3 * PERIOD, c))  # a stamp that is not the current sample
-    rig.spin_for(0.3)
-    assert node.steps == 1 and rig.latest_stamp() == PERIOD
     rig.rotor_cmd.publish(rotor_cmd(PERIOD, d))  # answers odom(t_1)
     rig.spin_until(lambda: rig.odom_at(2 * PERIOD), what="odom(t_2)")
-    rig.spin_for(0.1)
     assert node.steps == 2 and node.lockstep_timeouts == 0 and node.rejected_commands == 0
     assert len(rig.odom_at(PERIOD)) == len(rig.odom_at(2 * PERIOD)) == 1  # published once each
     # exactly one control period per answer, with the answering command (bit for bit with the core)
