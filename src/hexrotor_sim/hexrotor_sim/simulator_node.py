@@ -42,8 +42,9 @@ lockstep
     One control period per ``rotor_cmd`` stamped with the current sample's stamp; the protocol
     (first answer, republishing, timeouts) is in docs/architecture.md, "Lockstep".
 
-``duration`` > 0: when the sim time reaches it the node logs, stops advancing and shuts its
-context down, so the process exits 0. Live parameter changes are validated, then refused: every
+``duration`` > 0: when the sim time reaches it the node stops advancing, waits until every reader
+of ``odom`` and ``rotor_state`` has acknowledged the last samples (at most 30 s), logs and shuts
+its context down, so the process exits 0. Live parameter changes are validated, then refused: every
 parameter is read at start.
 """
 from __future__ import annotations
@@ -75,6 +76,7 @@ from hexrotor_control.nodes.convert import (
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -96,6 +98,7 @@ DEFAULT_NAMESPACE = "/hexrotor"
 LOCKSTEP = "lockstep"
 REALTIME = "realtime"
 STATUS_PERIOD = 1.0  # s wall
+FINISH_DELIVERY_TIMEOUT = 30.0  # s wall: at the end, wait this long for readers to have every sample
 CLOCK_QOS = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE)
 LOG_THROTTLE = 1.0  # s
 
@@ -284,6 +287,12 @@ class SimulatorNode(Node):
     def _finish(self) -> None:
         self._finished = True
         self.publish_status()
+        # The recorded streams are reliable: before the process (and its writers) go, every matched
+        # reader must have the last samples, or a slow recorder loses the end of the run.
+        for publisher in (self._odom_pub, self._rotor_state_pub):
+            if not publisher.wait_for_all_acked(Duration(seconds=FINISH_DELIVERY_TIMEOUT)):
+                self.get_logger().warning(f"{publisher.topic_name}: not every reader acknowledged the last samples "
+                                          f"within {FINISH_DELIVERY_TIMEOUT:g} s")
         self.get_logger().info(f"simulated {self.sim_time_ns * 1e-9:g} s (duration reached): exiting")
         self.context.try_shutdown()
 
