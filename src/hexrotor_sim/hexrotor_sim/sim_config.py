@@ -49,7 +49,7 @@ How the simulator node runs (no ``simulation.`` prefix; :class:`RunConfig`,
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
@@ -271,11 +271,21 @@ class RunConfig:
     lockstep_advance_on_timeout: bool = False  # explicit opt-in: a late answer then changes the run
 
     def __post_init__(self) -> None:
-        choice("mode", self.mode, RUN_MODES)
-        number("control_rate", self.control_rate, minimum=0.0, exclusive=True, maximum=1e9, unit="Hz")
-        number("lockstep_timeout", self.lockstep_timeout, minimum=0.0, exclusive=True, unit="s")
-        number("duration", self.duration, minimum=0.0, unit="s (0 = forever)")
-        integer("start_subscribers", self.start_subscribers, minimum=0)
+        """The one check of every run key (from parameters or built directly); values normalised to their types."""
+        checked = {
+            "mode": choice("mode", self.mode, RUN_MODES),
+            "control_rate": number("control_rate", self.control_rate, minimum=0.0, exclusive=True, maximum=1e9,
+                                   unit="Hz"),
+            "publish_clock": boolean("publish_clock", self.publish_clock),
+            "lockstep_timeout": number("lockstep_timeout", self.lockstep_timeout, minimum=0.0, exclusive=True,
+                                       unit="s"),
+            "start_hovering": boolean("start_hovering", self.start_hovering),
+            "duration": number("duration", self.duration, minimum=0.0, unit="s (0 = forever)"),
+            "start_subscribers": integer("start_subscribers", self.start_subscribers, minimum=0),
+            "lockstep_advance_on_timeout": boolean("lockstep_advance_on_timeout", self.lockstep_advance_on_timeout),
+        }
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)  # frozen: set once, here
 
     @property
     def control_period_ns(self) -> int:
@@ -289,39 +299,14 @@ class RunConfig:
 
 
 def default_run_params() -> dict[str, Any]:
-    """Defaults of the node's own (unprefixed) keys."""
-    defaults = RunConfig()
-    return {
-        "mode": defaults.mode,
-        "control_rate": defaults.control_rate,
-        "publish_clock": defaults.publish_clock,
-        "lockstep_timeout": defaults.lockstep_timeout,
-        "lockstep_advance_on_timeout": defaults.lockstep_advance_on_timeout,
-        "start_hovering": defaults.start_hovering,
-        "duration": defaults.duration,
-        "start_subscribers": defaults.start_subscribers,
-    }
-
-
-def _run_value(params: Mapping[str, Any], key: str) -> Any:
-    return params.get(key, default_run_params()[key])
+    """Defaults of the node's own (unprefixed) keys: the fields of :class:`RunConfig`."""
+    return asdict(RunConfig())
 
 
 def run_config_from_params(params: Mapping[str, Any]) -> RunConfig:
     """Build a :class:`RunConfig`; missing keys take their defaults, bad ones raise ``ValueError``."""
-    return RunConfig(
-        mode=choice("mode", _run_value(params, "mode"), RUN_MODES),
-        control_rate=number("control_rate", _run_value(params, "control_rate"), minimum=0.0, exclusive=True,
-                            unit="Hz"),
-        publish_clock=boolean("publish_clock", _run_value(params, "publish_clock")),
-        lockstep_timeout=number("lockstep_timeout", _run_value(params, "lockstep_timeout"), minimum=0.0,
-                                exclusive=True, unit="s"),
-        lockstep_advance_on_timeout=boolean("lockstep_advance_on_timeout",
-                                            _run_value(params, "lockstep_advance_on_timeout")),
-        start_hovering=boolean("start_hovering", _run_value(params, "start_hovering")),
-        duration=number("duration", _run_value(params, "duration"), minimum=0.0, unit="s"),
-        start_subscribers=integer("start_subscribers", _run_value(params, "start_subscribers"), minimum=0),
-    )
+    defaults = default_run_params()
+    return RunConfig(**{key: params.get(key, default) for key, default in defaults.items()})
 
 
 # ------------------------------------------------------------------ hover start

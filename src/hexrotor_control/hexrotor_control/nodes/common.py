@@ -1,9 +1,9 @@
-"""ROS-side plumbing shared by every node: parameters from config files, QoS, executor, main.
+"""ROS-side plumbing shared by every node: parameters, the airframe, QoS, bad input, executor, main.
 
-Parameters: a node declares its parameters with defaults read from the shipped config files
-(``config/airframes/paper_hexrotor.yaml`` for ``airframe.*``, ``config/control.yaml`` etc. for
-the node's own section), so the files are the one source of truth; ``--params-file`` and
-``-p`` override them as usual.
+Parameters: a node declares its own parameters with defaults read from its section of the shipped
+config files (``config/control.yaml`` etc.), so the files are the one source of truth;
+``--params-file`` and ``-p`` override them as usual. The airframe is read as a whole from one
+airframe file (:func:`declare_airframe`).
 """
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ from hexrotor_control.model.params import config_dir, default_airframe_path, rea
 from hexrotor_control.nodes.convert import InvalidMessage
 
 T = TypeVar("T")
-REJECT_LOG_PERIOD = 1.0  # s: at most one rejection warning a second per call site
+REJECT_LOG_PERIOD = 1.0  # s: at most one rejection warning a second per input and node
 
 # High-rate streams (odom, force_cmd, torque_cmd, rotor_cmd): reliable, keep-last 5, volatile.
 # Reliable (not the sensor-data best effort) so the lockstep simulation never loses a sample;
@@ -36,7 +36,7 @@ REJECT_LOG_PERIOD = 1.0  # s: at most one rejection warning a second per call si
 STREAM_QOS = QoSProfile(depth=5, history=QoSHistoryPolicy.KEEP_LAST,
                         reliability=QoSReliabilityPolicy.RELIABLE,
                         durability=QoSDurabilityPolicy.VOLATILE)
-# The simulator's and bridge's outputs, and recorders' subscriptions: the same, with a deep
+# The simulator's recorded outputs, and recorders' subscriptions: the same, with a deep
 # history, so a slow recorder (a demo, a test, a bag) catches up instead of losing samples —
 # reliable keep-last only retransmits what the writer (and reader) history still holds. The
 # controllers subscribe with STREAM_QOS: for them the newest sample is what matters.

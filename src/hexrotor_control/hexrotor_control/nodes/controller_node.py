@@ -1,25 +1,14 @@
 """What both controller nodes share: setpoints, trajectories, odometry watchdog, live parameters.
 
-One implementation for ``position_controller`` and ``attitude_controller`` (each node keeps only
-its own publisher, controller and gains):
-
-* :class:`SetpointTracker` (no rclpy): the latest ``setpoint/pose`` or ``setpoint/trajectory``
-  turned into a 6-DOF :class:`Reference` at a given odometry stamp. Before any setpoint it holds
-  the position of the first odometry and the level attitude at that odometry's yaw. An all-zero
-  setpoint quaternion means "level, current yaw", resolved once when the setpoint arrives (or at
-  the first odometry if it arrives earlier). Trajectory point i applies from
-  ``header.stamp + time_from_start_i`` (a zero stamp: the time of receipt, i.e. the latest
-  odometry stamp) until the next point; the last point is held. Until its first point is due the
-  previous reference stays. The newest setpoint (pose or trajectory) wins.
-* :class:`AttitudeShaper` (no rclpy): ``reference.mode`` ``step`` (the raw setpoint, as in the
-  paper) or ``slew`` (the setpoint flown as a feasibility-aware slew with Sec. VII feed-forward,
-  :class:`~hexrotor_control.control.slew.AttitudeSlew`). Trajectory points are used as they
-  are in both modes (they carry their own rate and acceleration feed-forward).
-* :class:`ArrivalWatchdog` (no rclpy): odometry staleness by arrival time on a steady clock.
-* :class:`ControllerNode` (rclpy): the shared node body — parameters from ``config/control.yaml``
-  (live changes validated, refused with the reason, accepted ones rebuilt), the three
-  subscriptions, bad-input rejection with throttled warnings, the staleness timer and one output
-  per odometry, stamped with the odometry's stamp.
+:class:`ControllerNode` is the shared node body of ``position_controller`` and
+``attitude_controller`` (each keeps only its own publisher, controller and gains): parameters
+from ``config/control.yaml`` (live changes validated, refused with the reason, accepted ones
+rebuilt), the three subscriptions, bad-input rejection, the staleness timer, and one output per
+odometry, stamped with the odometry's stamp (a republished stamp gets the same output again).
+The logic without rclpy is in ``control/``: :class:`~hexrotor_control.control.setpoints.SetpointTracker`
+(setpoints and trajectories as a reference at an odometry stamp),
+:class:`~hexrotor_control.control.setpoints.AttitudeShaper` (step or slew) and
+:class:`~hexrotor_control.control.watchdog.ArrivalWatchdog`.
 
 Controller time is the odometry stamp (seconds); the node clock (``use_sim_time``) is only used
 for a zero-stamped trajectory that arrives before any odometry.
@@ -61,7 +50,6 @@ from hexrotor_control.nodes.convert import (
 DEFAULT_NAMESPACE = "/hexrotor"
 KEEPING_SETPOINT = "keeping the last good setpoint"
 WATCHDOG_PERIOD = 0.05  # s (20 Hz, steady clock)
-
 
 
 # ---------------------------------------------------------------- the shared node body (rclpy)
