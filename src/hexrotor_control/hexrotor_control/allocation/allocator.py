@@ -25,7 +25,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from hexrotor_control.allocation.methods import EXACT, PRIORITIZED, SOLVERS
-from hexrotor_control.allocation.model import SATURATION_TOL, EffectivenessModel, RotorSet
+from hexrotor_control.allocation.model import EffectivenessModel, RotorSet, at_limits
 from hexrotor_control.model.airframe import Airframe
 
 # "auto": exact when within limits, else prioritized (the allocator node's allocation.method)
@@ -113,10 +113,7 @@ class Allocator:
         )
 
     def _saturated(self, commands: np.ndarray, rotors: RotorSet) -> np.ndarray:
-        airframe = self.model.airframe
-        tol = SATURATION_TOL * (airframe.command_max - airframe.command_min)
-        at_limit = (commands <= airframe.command_min + tol) | (commands >= airframe.command_max - tol)
-        return at_limit & ~rotors.failed
+        return at_limits(self.model.airframe, commands) & ~rotors.failed
 
 
 def _up_direction(up: Sequence[float] | np.ndarray | None, force: np.ndarray) -> np.ndarray | None:

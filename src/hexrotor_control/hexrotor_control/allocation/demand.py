@@ -37,4 +37,4 @@ def hover_allocation(airframe: Airframe, attitude: np.ndarray, allocator: Alloca
     """The allocation of :func:`hover_demand` (eq. 43, or eq. 31-34 for variable pitch); check
     ``feasible`` before using its commands."""
     allocator = allocator or Allocator(airframe)
-    return allocator.allocate(hover_demand(airframe, attitude), up=world_to_body(attitude, UP_ENU))
+    return allocator.allocate(hover_demand(airframe, attitude), up=up_direction("weight", attitude))

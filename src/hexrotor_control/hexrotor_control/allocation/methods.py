@@ -9,14 +9,8 @@ from hexrotor_control.allocation.model import EffectivenessModel, RotorSet
 from hexrotor_control.allocation.solver import lexicographic_least_squares
 
 SQP_ITERATIONS = 8  # variable pitch: at most this many re-linearisations of the theta^2 term
-
-
 SQP_STEP_TOL = 1e-5  # ... stopping after a step below this share of the pitch range
-
-
 SQP_ERROR_TOL = 1e-5  # ... or when no priority error (N, N m) changed by more than this
-
-
 NEWTON_ITERATIONS = 30
 
 
@@ -181,9 +175,5 @@ def _lexicographically_worse(candidate: tuple[float, ...], reference: tuple[floa
 
 
 EXACT = ExactAllocation()
-
-
 PRIORITIZED = PrioritizedAllocation(EXACT)
-
-
 SOLVERS: dict[str, AllocationMethod] = {EXACT.name: EXACT, PRIORITIZED.name: PRIORITIZED}

@@ -15,6 +15,12 @@ SATURATION_TOL = 1e-6  # relative to the command range: "at a limit"
 WRENCH_TOL = 1e-6  # N or N m (+1e-9 relative): "wrench reproduced"
 
 
+def at_limits(airframe: Airframe, commands: np.ndarray) -> np.ndarray:
+    """Per rotor: command at command_min or command_max (within SATURATION_TOL of the range)."""
+    tol = SATURATION_TOL * (airframe.command_max - airframe.command_min)
+    return (commands <= airframe.command_min + tol) | (commands >= airframe.command_max - tol)
+
+
 @dataclass(frozen=True)
 class RotorSet:
     """The working rotors for one set of failures, with precomputed matrices."""

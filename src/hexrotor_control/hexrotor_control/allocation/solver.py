@@ -7,8 +7,6 @@ import numpy as np
 import quadprog
 
 REGULARIZATION = 1e-9  # relative weight of |x - x_ref|^2 that makes each QP strictly convex
-
-
 MULTIPLIER_TOL = 1e-7  # a bound with a larger multiplier is active at every optimum
 
 

@@ -7,20 +7,13 @@ import numpy as np
 
 from hexrotor_control.allocation.allocator import AllocationResult
 from hexrotor_control.allocation.methods import priority_errors
-from hexrotor_control.allocation.model import SATURATION_TOL, WRENCH_TOL
-from hexrotor_control.model.airframe import Airframe
+from hexrotor_control.allocation.model import WRENCH_TOL
 
 TRADED_TOL = 10.0 * WRENCH_TOL  # N or N m: a priority level with a larger error was traded
 
 
 def _rotor_list(indices: Iterable[int]) -> str:
     return ", ".join(str(i + 1) for i in indices)
-
-
-def at_limits(airframe: Airframe, commands: np.ndarray) -> np.ndarray:
-    """Per rotor: command at command_min or command_max (the allocator's tolerance)."""
-    tol = SATURATION_TOL * (airframe.command_max - airframe.command_min)
-    return (commands <= airframe.command_min + tol) | (commands >= airframe.command_max - tol)
 
 
 def infeasibility_reason(result: AllocationResult, up: np.ndarray | None) -> str:

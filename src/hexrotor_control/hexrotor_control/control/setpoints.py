@@ -1,4 +1,20 @@
-"""Setpoint tracking for both controllers: the latest pose or trajectory as a 6-DOF reference at an odometry stamp, and the attitude shaper (step or slew)."""
+"""Setpoint tracking for both controllers, and the attitude shaper (no rclpy).
+
+* :class:`SetpointTracker`: the latest ``setpoint/pose`` or ``setpoint/trajectory`` turned into a
+  6-DOF :class:`Reference` at a given odometry stamp. Before any setpoint it holds the position of
+  the first odometry and the level attitude at that odometry's yaw. An all-zero setpoint
+  quaternion means "level, current yaw", resolved once when the setpoint arrives (or at the first
+  odometry if it arrives earlier). Trajectory point i applies from ``header.stamp +
+  time_from_start_i`` (a zero stamp: the time of receipt, i.e. the latest odometry stamp) until
+  the next point; the last point is held. Until its first point is due the previous reference
+  stays. The newest setpoint (pose or trajectory) wins.
+* :class:`AttitudeShaper`: ``reference.mode`` ``step`` (the raw setpoint, as in the paper) or
+  ``slew`` (the setpoint flown as a feasibility-aware slew with Sec. VII feed-forward,
+  :class:`~hexrotor_control.control.slew.AttitudeSlew`). Trajectory points are used as they are in
+  both modes (they carry their own rate and acceleration feed-forward).
+
+Controller time is the odometry stamp (seconds).
+"""
 from __future__ import annotations
 
 import bisect

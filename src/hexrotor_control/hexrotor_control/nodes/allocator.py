@@ -25,9 +25,10 @@ from rclpy.node import Node
 
 from hexrotor_control.allocation.allocator import AllocationResult, Allocator
 from hexrotor_control.allocation.demand import body_wrench_demand, up_direction
+from hexrotor_control.allocation.model import at_limits
 from hexrotor_control.allocation.pairing import PairedDemand, WrenchPairing
 from hexrotor_control.allocation.settings import AllocatorSettings, settings_from_params
-from hexrotor_control.allocation.status import at_limits, infeasibility_reason
+from hexrotor_control.allocation.status import infeasibility_reason
 from hexrotor_control.control.watchdog import ArrivalWatchdog, steady_now
 from hexrotor_control.nodes.common import (
     STATUS_QOS,
