@@ -49,7 +49,8 @@ def _stop(proc: subprocess.Popen) -> None:
 
 
 def fly_node_set(flight: Flight, namespace: str, log, mode: str = "lockstep") -> dict[str, np.ndarray]:
-    """Fly ``flight`` under ``namespace``; node output to ``log``; returns time, position, attitude."""
+    """Fly ``flight`` under ``namespace``; node output to ``log``; returns the odometry trace (one sample per
+    stamp: time, position, velocity, attitude, angular velocity) and the first and last rotor states."""
     airframe = load_airframe(airframe_path(flight.airframe))
     target_attitude = attitude_step_target(airframe) if flight.attitude_step else level_attitude(0.0, airframe)
     context = rclpy.context.Context()

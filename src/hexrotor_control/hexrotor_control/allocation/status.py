@@ -1,4 +1,4 @@
-"""What an allocation status says: rotors at their limits, and which priority was traded when a wrench is infeasible."""
+"""What an allocation status says when a wrench is infeasible: which priority was kept, which traded, by how much."""
 from __future__ import annotations
 
 from typing import Iterable
