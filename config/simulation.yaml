@@ -18,6 +18,14 @@ simulator:
     start_hovering: false                # true: rotors start at the level-hover commands of the
                                          # initial attitude (initial_position may then be in the air)
     duration: 0.0                        # s of sim time after which the node exits 0; 0 = forever
+    rotor_cmd_loss:                      # realtime: no valid rotor_cmd for `timeout` -> the vehicle's own
+                                         # signal-loss failsafe (hexrotor_sim/command_loss.py)
+      timeout: 0.5                       # s, (0, 5]
+      action: land                       # land: hold hold_time, then land at land_speed, motors off on the
+                                         # ground (PX4 lands on offboard loss) | stop: ESCs stop | hold: keep
+                                         # the last command (comparison only: flies on open loop)
+      hold_time: 2.0                     # s
+      land_speed: 0.5                    # m/s
     start_subscribers: 0                 # publish nothing and do not advance until odom has this many
                                          # matched subscribers (e.g. 3: both controllers + the allocator)
     simulation:

@@ -5,12 +5,13 @@ Layers (docs/architecture.md), each allowed to import only the layers listed for
     model       hexrotor_control.model        airframe, geometry, frames, effectiveness, params
     control     hexrotor_control.control      control laws, slew, setpoints, watchdog  -> model
     allocation  hexrotor_control.allocation   methods, solver, pairing, settings       -> model
-    nodes       hexrotor_control.nodes        rclpy shells + the one message boundary  -> model, control, allocation
-    sim         hexrotor_sim (core)           dynamics, disturbances, closed loop      -> model, control, allocation
+    safety      hexrotor_control.safety       failsafe state machine, fallbacks        -> model, control, allocation
+    nodes       hexrotor_control.nodes        rclpy shells + the one message boundary  -> model, control, allocation, safety
+    sim         hexrotor_sim (core)           dynamics, disturbances, closed loop      -> model, control, allocation, safety
     sim_node    hexrotor_sim.simulator_node   the simulator's rclpy shell               -> the above and nodes
     bringup     hexrotor_bringup              CLI, node set, launch, flights, analysis -> anything below
 
-The math layers (model, control, allocation, sim) never import ROS; nothing imports upwards;
+The math layers (model, control, allocation, safety, sim) never import ROS; nothing imports upwards;
 there are no import circles. Every import counts, a function-local one too; only imports
 under ``if TYPE_CHECKING:`` (type hints, never executed) are left out.
 """
@@ -31,12 +32,13 @@ ALLOWED = {
     "model": {"model"},
     "control": {"model", "control"},
     "allocation": {"model", "allocation"},
-    "nodes": {"model", "control", "allocation", "nodes"},
-    "sim": {"model", "control", "allocation", "sim"},
-    "sim_node": {"model", "control", "allocation", "nodes", "sim", "sim_node"},
-    "bringup": {"model", "control", "allocation", "nodes", "sim", "sim_node", "bringup"},
+    "safety": {"model", "control", "allocation", "safety"},
+    "nodes": {"model", "control", "allocation", "safety", "nodes"},
+    "sim": {"model", "control", "allocation", "safety", "sim"},
+    "sim_node": {"model", "control", "allocation", "safety", "nodes", "sim", "sim_node"},
+    "bringup": {"model", "control", "allocation", "safety", "nodes", "sim", "sim_node", "bringup"},
 }
-CORE_LAYERS = ("model", "control", "allocation", "sim")
+CORE_LAYERS = ("model", "control", "allocation", "safety", "sim")
 ROS_RUNTIME = ("rclpy", "rcl_interfaces", "rosgraph_msgs", "builtin_interfaces", "launch", "launch_ros",
                "geometry_msgs", "nav_msgs", "sensor_msgs", "std_msgs", "trajectory_msgs", "diagnostic_msgs",
                "hexrotor_msgs")
@@ -44,7 +46,7 @@ ROS_RUNTIME = ("rclpy", "rcl_interfaces", "rosgraph_msgs", "builtin_interfaces",
 
 def layer_of(module: str) -> str | None:
     parts = module.split(".")
-    if parts[0] == "hexrotor_control" and len(parts) > 1 and parts[1] in ("model", "control", "allocation", "nodes"):
+    if parts[0] == "hexrotor_control" and len(parts) > 1 and parts[1] in ("model", "control", "allocation", "safety", "nodes"):
         return parts[1]
     if parts[0] == "hexrotor_sim":
         return "sim_node" if module == "hexrotor_sim.simulator_node" else "sim"

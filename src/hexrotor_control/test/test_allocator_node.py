@@ -50,7 +50,8 @@ DT = 10_000_000  # ns
 TIMEOUT = 5.0  # s, every bounded wait (discovery is bimodal up to ~2.6 s)
 ROSOUT_QOS = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE,
                         durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
-SLOW_WATCHDOG = [Parameter("odom_timeout", value=30.0), Parameter("wrench_timeout", value=30.0)]
+SLOW_WATCHDOG = [Parameter("odom_timeout", value=2.0), Parameter("wrench_timeout", value=2.0),
+                 Parameter("failsafe.progress_timeout", value=2.0)]  # the longest watchdogs allowed
 
 
 def rotated(q: np.ndarray, axis: str, angle: float) -> np.ndarray:
@@ -198,7 +199,7 @@ def test_world_force_is_rotated_with_the_odometry_of_the_answered_stamp(rig) -> 
     force, torque = np.array([1.5, -2.0, AIRFRAME.weight]), np.array([0.2, -0.1, 0.05])
     r.send_odom(s1, tilted)
     r.send_odom(s2, yawed)
-    r.spin_until(lambda: {s1, s2} <= set(r.allocator.pairing.odometry_stamps), what="odometry held")
+    r.spin_until(lambda: {s1, s2} <= set(r.allocator.supervisor.pairing.odometry_stamps), what="odometry held")
     r.send_force(s1, force)
     r.send_torque(s1, torque)  # answers s1 although s2 is the latest odometry
     command, status = r.wait_answer(s1)
@@ -211,7 +212,7 @@ def test_world_force_is_rotated_with_the_odometry_of_the_answered_stamp(rig) -> 
     # commands for s3 overtook its odometry: no answer until it arrives ...
     r.send_force(s3, force)
     r.send_torque(s3, torque)
-    r.spin_until(lambda: r.allocator.pairing.force_stamp == s3 == r.allocator.pairing.torque_stamp,
+    r.spin_until(lambda: r.allocator.supervisor.pairing.force_stamp == s3 == r.allocator.supervisor.pairing.torque_stamp,
                  what="s3 commands received")
     assert s3 not in r.allocated_stamps()
     # ... or until a newer odometry shows s3's was lost: then the latest attitude is used
@@ -235,64 +236,60 @@ def test_upside_down_hover_is_prioritized_infeasible_and_within_limits(rig) -> N
     np.testing.assert_allclose(wrench_of(status.achieved), CORE.model.wrench(values), atol=1e-9)
 
 
-def test_stale_odometry_and_stale_wrench_fail_safe_then_recover(rig) -> None:
+def test_nothing_is_sent_until_inputs_are_fresh_and_stale_inputs_hold_descend_and_recover(rig) -> None:
     timeout = 0.5
     r = rig(parameters=[Parameter("odom_timeout", value=timeout), Parameter("wrench_timeout", value=timeout),
-                        Parameter("failsafe_rate", value=40.0)])
-    # never received: safe output, stamped with the node clock (far after the test stamps)
-    r.spin_until(lambda: r.statuses and r.statuses[-1].failsafe, what="failsafe at start")
-    first = r.statuses[-1]
-    assert first.method == "failsafe" and not first.feasible and "odometry never received" in first.reason
-    assert stamp_ns(first.header.stamp) > 2 * T0
-    safe = r.command_at(stamp_ns(first.header.stamp))
-    assert safe is not None and list(safe.values) == list(AIRFRAME.safe_command)
-
+                        Parameter("failsafe_rate", value=40.0), Parameter("failsafe.odometry_grace", value=0.2)])
     pumping = {"odom": True, "wrench": True}
     stamp = [T0]
+    hovering = VehicleState(position=np.array([0.0, 0.0, 2.0]), attitude=LEVEL)
 
     def pump() -> None:  # 50 Hz inputs, like the simulator + controllers
         stamp[0] += DT
         if pumping["odom"]:
-            r.send_odom(stamp[0], LEVEL)
+            r.odom.publish(odom_to_msg(stamp[0], hovering))
         if pumping["wrench"]:
             r.send_force(stamp[0])
             r.send_torque(stamp[0])
 
+    # odometry alone: nothing is sent (a restarted allocator must not command a flying vehicle)
+    pumping["wrench"] = False
     r.probe.create_timer(0.02, pump, clock=Clock(clock_type=ClockType.STEADY_TIME))
-    r.spin_until(lambda: not r.statuses[-1].failsafe, what="allocation once inputs are fresh")
+    r.spin_until(lambda: stamp[0] > T0 + 30 * DT, what="odometry pumped for 0.6 s")
+    pumping["wrench"] = True
+    r.spin_until(lambda: r.statuses, what="the first allocation")
+    first = r.statuses[0]  # per-writer ordering: anything sent earlier would have arrived first
+    assert first.state == "nominal" and not first.failsafe and first.feasible, first.reason
+    assert r.commands[0].header.stamp == first.header.stamp and stamp_ns(first.header.stamp) > T0 + 30 * DT
+    hover = core(LEVEL).commands
 
-    def failsafe_with(text: str) -> Callable[[], bool]:
-        return lambda: r.statuses[-1].failsafe and text in r.statuses[-1].reason
+    def last_state(state: str) -> Callable[[], bool]:
+        return lambda: r.statuses and r.statuses[-1].state == state
 
-    for stopped, reason in (("odom", "odometry stale"), ("wrench", "force_cmd stale")):
-        pumping[stopped] = False
-        started = time.monotonic()
-        r.spin_until(failsafe_with(reason), what=f"failsafe after {stopped} stops")
-        # Bounded (the margin is loose on purpose: a busy machine may delay the watchdog timer).
-        assert time.monotonic() - started < timeout + 10.0
-        status = r.statuses[-1]
-        assert status.method == "failsafe" and re.search(r"stale \d+\.\d\d s > 0\.5 s", status.reason), status.reason
-        if stopped == "wrench":
-            assert "torque_cmd stale" in status.reason and "odometry" not in status.reason
-        else:
-            assert "force_cmd" not in status.reason
-        command = r.command_at(stamp_ns(status.header.stamp))
-        assert command is not None and list(command.values) == list(AIRFRAME.safe_command)
-        assert list(status.saturated) == [True] * 6  # safe output 0 rad/s sits at command_min
-        mark = len(r.statuses)
-        pumping[stopped] = True
-        r.spin_until(lambda: not r.statuses[-1].failsafe, what=f"recovery after {stopped} resumes")
-        assert r.statuses[-1].feasible
-        # from failsafe to recovery no allocated command slipped through
-        between = r.statuses[mark:-1]
-        assert all(s.failsafe for s in between)
-    # Every transition logged once each way: start + the 2 stale episodes, each cleared. On a busy
-    # machine the 50 Hz pump itself can stall past the timeout, which is a genuine extra episode:
-    # so at least 3, and as many clearings as entries (timing-dependent, hence not exact).
-    r.spin_until(lambda: len(r.log_lines("failsafe cleared")) >= 3
-                 and len(r.log_lines("failsafe cleared")) == len(r.log_lines("failsafe: commanding")),
-                 what="recovery logs")
-    assert len(r.log_lines("failsafe: commanding the safe output")) >= 3
+    # controller output stale, odometry fresh: hold with the allocator's own fallback (not motors off)
+    pumping["wrench"] = False
+    r.spin_until(last_state("hold"), what="hold after the wrenches stop")
+    status = r.statuses[-1]
+    assert status.failsafe and status.method == "fallback", status
+    assert re.search(r"hold: force_cmd stale \d+\.\d\d s > 0\.5 s; torque_cmd stale", status.reason), status.reason
+    command = r.command_at(stamp_ns(status.header.stamp))
+    np.testing.assert_allclose(command.values, hover, rtol=1e-3)  # at rest at the hold point: the hover commands
+    assert stamp_ns(status.header.stamp) <= stamp[0]  # answers an odometry stamp (lockstep keeps stepping)
+    pumping["wrench"] = True
+    r.spin_until(last_state("nominal"), what="recovery when the wrenches resume")
+    assert r.statuses[-1].feasible and not r.statuses[-1].failsafe
+
+    # odometry stale: last command kept for the grace, then the open-loop descent (below the weight)
+    pumping["odom"] = False
+    r.spin_until(last_state("descent"), what="open-loop descent after odometry stops")
+    status = r.statuses[-1]
+    assert status.failsafe and status.method == "descent" and "open-loop descent" in status.reason, status.reason
+    assert np.all(np.array(r.command_at(stamp_ns(status.header.stamp)).values) < hover)
+    pumping["odom"] = True
+    r.spin_until(last_state("nominal"), what="recovery when odometry resumes")
+    for source, target in (("waiting", "nominal"), ("nominal", "hold"), ("hold", "nominal"),
+                           ("nominal", "odometry_grace"), ("odometry_grace", "descent")):
+        r.spin_until(lambda: r.log_lines(f"failsafe state {source} -> {target}"), what=f"log {source} -> {target}")
 
 
 def test_bad_input_is_rejected_and_the_last_good_kept(rig) -> None:
@@ -322,18 +319,21 @@ def test_bad_input_is_rejected_and_the_last_good_kept(rig) -> None:
     assert any("unit quaternion" in entry.msg for entry in r.log_lines("odom rejected"))
 
 
-def test_failed_rotor_is_held_at_the_safe_command(rig) -> None:
+def test_a_failed_rotor_is_a_failsafe_flown_on_the_thrust_axis_left(rig) -> None:
     r = rig(parameters=[*SLOW_WATCHDOG, Parameter("failed_rotors", value=[2])])
-    r.send(T0, LEVEL)
+    r.odom.publish(odom_to_msg(T0, VehicleState(position=np.array([0.0, 0.0, 2.0]), attitude=LEVEL)))
+    r.send_force(T0)
+    r.send_torque(T0)
     command, status = r.wait_answer(T0)
-    expected = core(LEVEL, failed=[1])
     assert command.values[1] == AIRFRAME.safe_command[1] == 0.0
-    np.testing.assert_allclose(command.values, expected.commands, atol=1e-6)
-    # five rotors cannot make every wrench: the weight is kept, the lateral force traded
-    assert not expected.feasible and expected.method == "prioritized"
-    assert status.saturated[1] and not status.feasible and status.method == "prioritized"
-    assert "traded force across up" in status.reason and "failed rotors: 2" in status.reason, status.reason
-    np.testing.assert_allclose(status.achieved.force.z, expected.achieved_wrench[2], atol=1e-6)
+    assert status.failsafe and status.state == "hold" and status.method == "thrust_axis", status
+    assert status.saturated[1] and "rotor(s) [2] marked failed" in status.reason, status.reason
+    assert "thrust axis [0.0, 0.707, 0.707]" in status.reason, status.reason
+    # the five rotors push along the thrust axis the other two pairs leave
+    achieved = wrench_of(status.achieved)
+    assert achieved[:3] @ np.array([0.0, 1.0, 1.0]) / math.sqrt(2.0) > 0.5 * AIRFRAME.weight
+    result = r.allocator.set_parameters([Parameter("failed_rotors", value=[0])])[0]
+    assert not result.successful and "stays failed" in result.reason
 
 
 def test_parameters_are_validated_at_start_and_live(rig) -> None:
@@ -344,7 +344,12 @@ def test_parameters_are_validated_at_start_and_live(rig) -> None:
                               ("failed_rotors", [7], "failed_rotors"),
                               ("failed_rotors", [1, 2, 3, 4, 5, 6], "every rotor"),
                               ("odom_timeout", -1.0, "odom_timeout"),
+                              ("odom_timeout", 1e9, "odom_timeout: must be <= 2"),
+                              ("wrench_timeout", 3.0, "wrench_timeout: must be <= 2"),
                               ("failsafe_rate", 0.0, "failsafe_rate"),
+                              ("failsafe.land_speed", 10.0, "failsafe.land_speed"),
+                              ("failsafe.hold_time", -1.0, "failsafe.hold_time"),
+                              ("envelope.fence.min", [0.0, 0.0, -5.0], "restart"),
                               ("airframe.mass", 6.0, "restart")):
         result = node.set_parameters([Parameter(name, value=value)])[0]
         assert not result.successful and text in result.reason, (name, result.reason)
@@ -414,9 +419,28 @@ def test_installed_executable_runs_with_params_file_and_namespace(rclpy_context,
             executor.spin_once(timeout_sec=0.01)
             return len(statuses) >= 5 or proc.poll() is not None
 
-        wait_for(spun, 30.0, interval=0.0, what="failsafe status from the allocator process")
+        # nothing is published while no input is fresh: feed one sample of each and get its answer
+        odom = probe.create_publisher(Odometry, "odom", STREAM_QOS)
+        force = probe.create_publisher(WrenchStamped, "force_cmd", STREAM_QOS)
+        torque = probe.create_publisher(WrenchStamped, "torque_cmd", STREAM_QOS)
+
+        def matched() -> bool:
+            executor.spin_once(timeout_sec=0.01)
+            return (all(p.get_subscription_count() >= 1 for p in (odom, force, torque))
+                    or proc.poll() is not None)
+
+        wait_for(matched, 30.0, interval=0.0, what="the allocator process subscribing")
+        odom.publish(odom_to_msg(T0, VehicleState(attitude=LEVEL)))
+        force.publish(wrench_to_msg(T0, "odom", HOVER, np.zeros(3)))
+        torque.publish(wrench_to_msg(T0, "base_link", np.zeros(3), np.zeros(3)))
+
+        def spun() -> bool:
+            executor.spin_once(timeout_sec=0.01)
+            return len(statuses) >= 1 or proc.poll() is not None
+
+        wait_for(spun, 30.0, interval=0.0, what="the allocator process answering")
         assert proc.poll() is None, processes.dump_logs()
-        assert all(s.failsafe and "never received" in s.reason for s in statuses)
+        assert statuses[0].state == "nominal" and stamp_ns(statuses[0].header.stamp) == T0, statuses[0]
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=10) == 0, processes.dump_logs()
     finally:

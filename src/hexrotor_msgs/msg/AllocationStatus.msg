@@ -13,13 +13,18 @@ geometry_msgs/Wrench achieved
 bool[] saturated
 # True when the demanded wrench is achieved within limits (achieved == demanded).
 bool feasible
-# True when the allocator is commanding the airframe's safe output (stale or missing odometry
-# or wrench input, or disarmed); the rotor commands are then the airframe's safe_command.
+# True when the commands do not come from the controllers' demand: state is one of hold, land,
+# odometry_grace, descent, landed (docs/architecture.md, "Failsafes").
 bool failsafe
+# The allocator's failsafe state: nominal, hold, land, odometry_grace, descent or landed.
+string state
 # Which solve produced the commands: "exact" (eq. 43 / eq. 32-34), "prioritized"
-# (torque first, then the weight-holding force, then the rest), or "failsafe".
+# (torque first, then the weight-holding force, then the rest); in failsafe: "fallback" (the
+# allocator's own hold/land controller), "thrust_axis" (the same after a rotor failure),
+# "descent" (open loop, no odometry) or "safe" (the airframe's safe_command: motors off).
 string method
-# Human-readable reason for failsafe or infeasibility; empty when feasible and not failsafe.
+# Human-readable reason for failsafe ("<state>: <why>") or infeasibility; empty when feasible and
+# not failsafe.
 string reason
 # Wall-clock time spent in the allocation solve, s.
 float64 solve_time

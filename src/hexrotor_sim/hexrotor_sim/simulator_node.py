@@ -25,7 +25,8 @@ Publishes (all stamped with the sim time t_k = k * control period, in whole nano
     ``/clock`` (rosgraph_msgs/Clock) when ``publish_clock``: the simulator is then the clock
     source for nodes with ``use_sim_time``.
     ``simulator/status`` (diagnostic_msgs/DiagnosticStatus, STATUS_QOS), 1 Hz wall and on every
-    lockstep event: mode, sim_time, steps, lockstep_timeouts, rejected_commands, waiting.
+    lockstep or rotor_cmd-loss event: mode, sim_time, steps, lockstep_timeouts, rejected_commands,
+    waiting, rotor_cmd_loss (action: state).
 
 Parameters
     ``airframe.*`` (``declare_airframe``), ``simulation.*`` (``hexrotor_sim.sim_config``) and the
@@ -36,7 +37,9 @@ Parameters
 realtime
     A wall (steady-clock) timer at ``control_rate`` advances the physics one control period with
     the latest command, then publishes (wall clock even with ``use_sim_time``: this node is the
-    clock source).
+    clock source). No valid rotor_cmd for ``rotor_cmd_loss.timeout`` -> the vehicle's signal-loss
+    failsafe, ``rotor_cmd_loss.action`` (:mod:`hexrotor_sim.command_loss`: land, stop or hold),
+    logged and reported in ``simulator/status``.
 
 lockstep
     One control period per ``rotor_cmd`` stamped with the current sample's stamp; the protocol
@@ -83,6 +86,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from hexrotor_msgs.msg import RotorCommand
+from hexrotor_sim.command_loss import CommandLossFailsafe, command_loss_config_from_params, default_command_loss_params
 from hexrotor_sim.dynamics import Simulator
 from hexrotor_sim.sim_config import (
     RunConfig,
@@ -105,7 +109,8 @@ LOG_THROTTLE = 1.0  # s
 
 def simulator_defaults() -> dict[str, object]:
     """Every parameter the node declares besides ``airframe.*``: code defaults, then the config file."""
-    defaults: dict[str, object] = {**default_simulation_params(), **default_run_params()}
+    defaults: dict[str, object] = {**default_simulation_params(), **default_run_params(),
+                                   **default_command_loss_params()}
     defaults.update(config_defaults("simulation.yaml", NODE_NAME))
     return defaults
 
@@ -124,6 +129,7 @@ class SimulatorNode(Node):
         start = hover_start_state(self.airframe, config) if self.run.start_hovering else None
         self.simulator = Simulator(self.airframe, config, start)
         self._command = self.simulator.rotor_speeds  # held until the first good rotor_cmd
+        self.command_loss = CommandLossFailsafe(self.airframe, command_loss_config_from_params(params))
         self._period_ns = self.run.control_period_ns
         self._step = 0
         self._answered = False  # lockstep: the first answering rotor_cmd has arrived
@@ -172,6 +178,7 @@ class SimulatorNode(Node):
         try:
             run_config_from_params(merged)
             simulation_config_from_params(merged)
+            command_loss_config_from_params(merged)
         except ValueError as exc:
             return set_parameters_result(False, str(exc))
         names = ", ".join(sorted(p.name for p in ours))
@@ -234,6 +241,7 @@ class SimulatorNode(Node):
             return
         stamp, command = parsed
         self._command = command
+        self.command_loss.received(time.monotonic())
         if self.run.mode == LOCKSTEP and self._started and stamp == self.sim_time_ns and not self._finished:
             first_answer = not self._answered
             self._answered = True
@@ -244,7 +252,19 @@ class SimulatorNode(Node):
 
     def _on_realtime_tick(self) -> None:
         if self._started and not self._finished:
-            self._advance()
+            self._advance(self._realtime_command())
+
+    def _realtime_command(self):
+        """The received command, or the signal-loss failsafe's (``rotor_cmd_loss``, realtime only)."""
+        loss = self.command_loss
+        command = loss.commands(time.monotonic(), self.sim_time_ns * 1e-9, self.simulator.state.vehicle_state(),
+                                self._command)
+        for t in loss.transitions:
+            self.get_logger().warning(f"rotor_cmd loss ({loss.config.action}): {t.source} -> {t.target}: {t.reason}")
+        if loss.transitions:
+            loss.transitions.clear()
+            self.publish_status()
+        return command
 
     def _on_lockstep_watchdog(self) -> None:
         if not self._started or self._finished or time.monotonic() - self._published_at < self.run.lockstep_timeout:
@@ -275,9 +295,9 @@ class SimulatorNode(Node):
         return min(max(self.run.lockstep_timeout / 10.0, 0.001), 0.05)
 
     # ------------------------------------------------------------------ stepping
-    def _advance(self) -> None:
-        """One control period with the latest command, then publish sample k+1."""
-        self.simulator.advance(self._command, self._period_ns * 1e-9)
+    def _advance(self, command=None) -> None:
+        """One control period with ``command`` (default: the latest received), then publish sample k+1."""
+        self.simulator.advance(self._command if command is None else command, self._period_ns * 1e-9)
         self._step += 1
         self._prepare_outputs()
         self._publish_outputs()
@@ -325,6 +345,8 @@ class SimulatorNode(Node):
             message = f"{self.run.mode}: running"
         if self._lockstep_timeouts:
             message += f"; {self._lockstep_timeouts} lockstep timeouts"
+        if self.command_loss.state not in ("waiting", "nominal"):
+            message += f"; rotor_cmd lost: {self.command_loss.state} ({self.command_loss.config.action})"
         values = {
             "mode": self.run.mode,
             "sim_time": f"{self.sim_time_ns * 1e-9:.9f}",
@@ -333,6 +355,7 @@ class SimulatorNode(Node):
             "rejected_commands": str(self._rejected_commands),
             "waiting": str(self.waiting).lower(),
             "control_rate": f"{1e9 / self._period_ns:g}",
+            "rotor_cmd_loss": f"{self.command_loss.config.action}: {self.command_loss.state}",
         }
         status = diagnostic_status_to_msg(self.get_fully_qualified_name(), self.airframe.name,
                                           bool(self._lockstep_timeouts), message, values)

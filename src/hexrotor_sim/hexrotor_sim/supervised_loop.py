@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from hexrotor_control.allocation.settings import AllocatorSettings
+from hexrotor_control.control.laws import AttitudeReference, PositionReference
 from hexrotor_control.model.airframe import Airframe
 from hexrotor_control.safety.config import FailsafeConfig
 from hexrotor_control.safety.supervisor import AllocationSupervisor, Output
@@ -69,6 +70,8 @@ def fly_supervised(airframe: Airframe, setpoint: Setpoint, duration: float, faul
     next_tick = 0.0
     commands = simulator.rotor_speeds
     frozen_stamp: int | None = None
+    position_reference = PositionReference(position=np.asarray(setpoint.position, dtype=float))
+    attitude_reference = AttitudeReference(attitude=np.asarray(setpoint.attitude, dtype=float))
     trace = SupervisedTrace()
     steps = int(round(duration * loop.control_rate))
     for k in range(steps + 1):
@@ -86,8 +89,8 @@ def fly_supervised(airframe: Airframe, setpoint: Setpoint, duration: float, faul
             outputs += supervisor.odometry(t, stamp, vehicle)
             alive = not (faults.controllers_dead <= t < faults.controllers_back)
             if alive:
-                result_force = chain.position_controller.update(t, vehicle, _position_reference(setpoint)).force
-                torque = chain.attitude_controller.update(t, vehicle, _attitude_reference(chain, t, setpoint)).torque
+                result_force = chain.position_controller.update(t, vehicle, position_reference).force  # eq. 53
+                torque = chain.attitude_controller.update(t, vehicle, attitude_reference).torque  # eq. 55
                 nan = faults.nan_wrench[0] <= t < faults.nan_wrench[1]
                 if not nan:  # a NaN wrench is rejected by the node's message boundary: nothing arrives
                     force_stamp = stamp + 1 if t >= faults.force_stamp_offset else stamp
@@ -112,18 +115,6 @@ def fly_supervised(airframe: Airframe, setpoint: Setpoint, duration: float, faul
         if k < steps:
             simulator.advance(commands, period)
     return trace
-
-
-def _position_reference(setpoint: Setpoint):
-    from hexrotor_control.control.laws import PositionReference
-
-    return PositionReference(position=np.asarray(setpoint.position, dtype=float))
-
-
-def _attitude_reference(chain: ControlChain, t: float, setpoint: Setpoint):
-    from hexrotor_control.control.laws import AttitudeReference
-
-    return AttitudeReference(attitude=np.asarray(setpoint.attitude, dtype=float))
 
 
 @dataclass(frozen=True)

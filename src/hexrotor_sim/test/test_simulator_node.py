@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import subprocess
 import sys
 import time
@@ -29,6 +30,7 @@ from hexrotor_control.model.geometry import level_attitude  # noqa: E402
 from hexrotor_control.model.params import airframe_path, config_dir, default_airframe_path, read_params_file
 from hexrotor_control.nodes.common import STATUS_QOS, STREAM_QOS
 from hexrotor_control.nodes.convert import InvalidMessage, rotor_command_from_msg, set_stamp, stamp_ns
+from hexrotor_sim.command_loss import CommandLossConfig, command_loss_config_from_params, default_command_loss_params
 from hexrotor_sim.dynamics import Simulator  # noqa: E402
 from hexrotor_sim.sim_config import (  # noqa: E402
     NoiseConfig,
@@ -39,6 +41,7 @@ from hexrotor_sim.sim_config import (  # noqa: E402
     hover_start_state,
     level_hover_commands,
     run_config_from_params,
+    simulation_config_from_params,
 )
 from hexrotor_sim.simulator_node import SimulatorNode  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
@@ -165,6 +168,8 @@ def test_rotor_command_validation() -> None:
         (rotor_cmd(0, [1.0] * 6, RotorCommand.MODE_COLLECTIVE_PITCH), "mode 1"),
         (rotor_cmd(0, [1.0] * 5 + [math.nan]), "NaN"),
         (rotor_cmd(0, [math.inf] + [1.0] * 5), "NaN or Inf"),
+        (rotor_cmd(0, [-900.0] + [1.0] * 5), r"rotor 1: -900 rad/s is outside the airframe's command range \[0, 900\]"),
+        (rotor_cmd(0, [1.0] * 5 + [1e6]), r"rotor 6: 1e\+06 rad/s is outside"),
     ]:
         with pytest.raises(InvalidMessage, match=reason):
             rotor_command_from_msg(bad, AIRFRAME)
@@ -186,13 +191,34 @@ def test_run_config_from_params() -> None:
                         ({"publish_clock": "yes"}, "publish_clock"), ({"start_hovering": 1}, "start_hovering")]:
         with pytest.raises(ValueError, match=key):
             run_config_from_params(params)
+    for params, reason in [({"control_rate": 2001.0}, "control_rate: must be <= 2000 (Hz)"),
+                           ({"lockstep_timeout": 61.0}, "lockstep_timeout: must be <= 60 (s)"),
+                           ({"duration": 1.1e6}, "duration: must be <= 1e+06 (s (0 = forever))")]:
+        with pytest.raises(ValueError, match=re.escape(reason)):
+            run_config_from_params(params)
+    assert run_config_from_params({"control_rate": 2000.0, "lockstep_timeout": 60.0, "duration": 1e6}).duration == 1e6
+
+
+def test_simulation_config_upper_bounds() -> None:
+    for params, reason in [({"simulation.dt": 0.02}, "simulation.dt: must be <= 0.01 (s)"),
+                           ({"simulation.wind": [40.0, 40.0, 0.0]}, "simulation.wind: its speed must be at most 50 m/s"),
+                           ({"simulation.gust.std": [0.0, 25.0, 0.0]}, "simulation.gust.std: must be <= 20 (m/s)")]:
+        with pytest.raises(ValueError, match=re.escape(reason)):
+            simulation_config_from_params(params)
+    config = simulation_config_from_params({"simulation.dt": 0.01, "simulation.wind": [30.0, 40.0, 0.0],
+                                            "simulation.gust.std": 20.0})
+    assert (config.dt, config.wind, config.gust.std) == (0.01, (30.0, 40.0, 0.0), (20.0, 20.0, 20.0))
 
 
 def test_shipped_simulation_yaml_holds_the_run_defaults() -> None:
     params = read_params_file(config_dir() / "simulation.yaml", node_name="simulator")
-    run_keys = {key: value for key, value in params.items() if not key.startswith("simulation.")}
+    run_keys = {key: value for key, value in params.items()
+                if not key.startswith(("simulation.", "rotor_cmd_loss."))}
     assert run_keys == default_run_params()
     assert run_config_from_params(params) == RunConfig()
+    loss_keys = {key: value for key, value in params.items() if key.startswith("rotor_cmd_loss.")}
+    assert loss_keys == default_command_loss_params()
+    assert command_loss_config_from_params(params) == CommandLossConfig()
     assert {key for key in params if key.startswith("simulation.")} == set(default_simulation_params())
 
 
@@ -370,6 +396,22 @@ def test_bad_rotor_cmd_rejected_and_last_command_kept(rig: Rig) -> None:
     rig.spin_until(lambda: any(status_values(m)["rejected_commands"] == "3" for m in rig.status), what="status count")
 
 
+def test_out_of_range_rotor_cmd_refused_counted_and_last_command_kept(rig: Rig) -> None:
+    node = rig.start(mode="lockstep", lockstep_timeout=0.4, lockstep_advance_on_timeout=True)  # shows what is kept
+    a = np.full(6, 600.0)
+    rig.rotor_cmd.publish(rotor_cmd(0, a))
+    rig.spin_until(lambda: rig.odom_at(PERIOD), what="odom(t_1)")
+    rig.rotor_cmd.publish(rotor_cmd(PERIOD, [-900.0] + [600.0] * 5))  # the answer to t_1, but below command_min
+    rig.rotor_cmd.publish(rotor_cmd(PERIOD, [600.0] * 5 + [1e6]))  # above command_max
+    rig.spin_until(lambda: node.rejected_commands == 2, what="two rejections")
+    assert node.steps == 1  # neither advanced the lockstep
+    rig.spin_until(lambda: rig.odom_at(2 * PERIOD), what="odom(t_2) after the timeout")
+    np.testing.assert_array_equal(position(rig.odom_at(2 * PERIOD)[0]), core_run([a, a])[2])  # a kept, not clipped ones
+    rig.spin_until(lambda: rig.simulator_logs(Log.WARN, "outside the airframe's command range"), what="the reason")
+    assert "rotor 1: -900 rad/s" in rig.simulator_logs(Log.WARN, "outside the airframe's command range")[0].msg
+    rig.spin_until(lambda: any(status_values(m)["rejected_commands"] == "2" for m in rig.status), what="status count")
+
+
 def test_lockstep_is_deterministic(rclpy_context) -> None:
     """Two lockstep runs side by side, scripted commands, odometry noise on: identical odometry."""
     steps = 80
@@ -436,6 +478,8 @@ def test_live_parameter_changes_are_validated_then_refused(rig: Rig) -> None:
     node = rig.start()
     for name, value, reason in (("mode", "warp", "mode: expected one of realtime, lockstep; got 'warp'"),
                                 ("simulation.dt", -0.001, "simulation.dt: must be a positive number"),
+                                ("simulation.dt", 0.5, "simulation.dt: must be <= 0.01 (s)"),
+                                ("control_rate", 1e5, "control_rate: must be <= 2000 (Hz)"),
                                 ("control_rate", 400.0, "control_rate: the simulator reads its parameters at start"),
                                 ("airframe.mass", 4.0, "airframe.mass: the simulator reads its parameters at start")):
         (result,) = node.set_parameters([Parameter(name, value=value)])

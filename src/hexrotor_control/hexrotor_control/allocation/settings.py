@@ -10,6 +10,8 @@ from hexrotor_control.allocation.allocator import METHOD_NAMES
 from hexrotor_control.model.validators import choice, frame_id, number
 
 UP_SOURCES = ("weight", "force")
+MAX_TIMEOUT = 2.0  # s: a watchdog slower than this is no watchdog
+MIN_FAILSAFE_RATE, MAX_FAILSAFE_RATE = 1.0, 500.0  # Hz: the failsafe timer (checks, descent, motors-off)
 
 
 # parameter name -> meaning, for error messages and docs (defaults: config/allocator.yaml)
@@ -17,9 +19,9 @@ PARAMETERS = {
     "allocation.method": "auto | exact | prioritized",
     "allocation.up_source": "weight | force",
     "failed_rotors": "1-based rotor numbers, [0] = none",
-    "odom_timeout": "s",
-    "wrench_timeout": "s",
-    "failsafe_rate": "Hz",
+    "odom_timeout": "s, (0, 2]",
+    "wrench_timeout": "s, (0, 2]",
+    "failsafe_rate": "Hz, [1, 500]",
     "world_frame": "frame id of force_cmd",
     "body_frame": "frame id of torque_cmd, rotor_cmd and allocation/status",
 }
@@ -67,9 +69,12 @@ def settings_from_params(params: Mapping[str, Any], rotor_count: int) -> Allocat
         method=choice("allocation.method", params["allocation.method"], METHOD_NAMES),
         up_source=choice("allocation.up_source", params["allocation.up_source"], UP_SOURCES),
         failed_rotors=parse_failed_rotors(params["failed_rotors"], rotor_count),
-        odom_timeout=number("odom_timeout", params["odom_timeout"], minimum=0.0, exclusive=True, unit="s"),
-        wrench_timeout=number("wrench_timeout", params["wrench_timeout"], minimum=0.0, exclusive=True, unit="s"),
-        failsafe_rate=number("failsafe_rate", params["failsafe_rate"], minimum=0.0, exclusive=True, unit="Hz"),
+        odom_timeout=number("odom_timeout", params["odom_timeout"], minimum=0.0, exclusive=True,
+                            maximum=MAX_TIMEOUT, unit="s"),
+        wrench_timeout=number("wrench_timeout", params["wrench_timeout"], minimum=0.0, exclusive=True,
+                              maximum=MAX_TIMEOUT, unit="s"),
+        failsafe_rate=number("failsafe_rate", params["failsafe_rate"], minimum=MIN_FAILSAFE_RATE,
+                             maximum=MAX_FAILSAFE_RATE, unit="Hz"),
         world_frame=frame_id("world_frame", params["world_frame"]),
         body_frame=frame_id("body_frame", params["body_frame"]),
     )

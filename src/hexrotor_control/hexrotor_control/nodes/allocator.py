@@ -1,35 +1,35 @@
 """allocator node: force_cmd (world) + torque_cmd (body) -> rotor_cmd + allocation/status.
 
-Thin: parameters, message conversions (``nodes.convert``), calls into the core (``allocation``
-for pairing, the eq. 43 demand, the solve and the status text; ``control.watchdog`` for the
-arrival watchdog), publishing.
+Thin: parameters, message conversions (``nodes.convert``), calls into
+:class:`~hexrotor_control.safety.supervisor.AllocationSupervisor` (pairing, the eq. 43 demand,
+the solve, the watchdogs, the failsafe state machine and its fallbacks), publishing and logging.
 
 Pairing: the controllers stamp force_cmd and torque_cmd with the odometry stamp they answer.
 When the latest force and the latest torque carry the same stamp s, newer than the last one
-allocated, the world force is rotated into body axes with the odometry of stamp s (the latest
-odometry if s is no longer held), allocated, and rotor_cmd + allocation/status are published
-stamped s - the lockstep simulator waits for exactly that stamp.
+allocated, the world force is rotated into body axes with the odometry of stamp s, allocated,
+and rotor_cmd + allocation/status are published stamped s - the lockstep simulator waits for
+exactly that stamp.
 
-Failsafe: odometry, force_cmd or torque_cmd older than its timeout on the steady clock of
-arrival (or never received) -> the airframe's safe_command at ``failsafe_rate``, stamped with
-the node clock, status failsafe=true / method "failsafe" / the reason. Transitions are logged
-once each way. Bad input is rejected with a rate-limited warning; the last good input is kept.
+Failsafes (docs/architecture.md, "Failsafes"): nothing is published until odometry and both
+controllers' outputs are fresh; a stale or non-progressing controller output -> ``hold`` with
+the allocator's own fallback from odometry, then ``land`` at ``failsafe.land_speed``, then
+``landed`` (the airframe's safe_command: motors off); stale odometry -> the last command for
+``failsafe.odometry_grace``, then an open-loop ``descent``; a rotor failure (detected on
+``rotor_state``, or ``failed_rotors``) -> hold and land on the thrust axis the other rotors
+leave. Every transition is logged and shown in allocation/status (``state``, ``failsafe``,
+``method``, ``reason``). Bad input is rejected with a rate-limited warning; the last good input is kept.
 """
 from __future__ import annotations
 
-import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
 
-from hexrotor_control.allocation.allocator import AllocationResult, Allocator
-from hexrotor_control.allocation.demand import body_wrench_demand, up_direction
-from hexrotor_control.allocation.model import at_limits
-from hexrotor_control.allocation.pairing import PairedDemand, WrenchPairing
 from hexrotor_control.allocation.settings import AllocatorSettings, settings_from_params
-from hexrotor_control.allocation.status import infeasibility_reason
-from hexrotor_control.control.watchdog import ArrivalWatchdog, steady_now
+from hexrotor_control.control.watchdog import steady_now
+from hexrotor_control.model.validators import numbers
 from hexrotor_control.nodes.common import (
     STATUS_QOS,
     STREAM_QOS,
@@ -45,13 +45,19 @@ from hexrotor_control.nodes.convert import (
     allocation_status_to_msg,
     odom_from_msg,
     rotor_command_to_msg,
+    rotor_state_from_msg,
+    stamp_ns,
     wrench_from_msg,
 )
+from hexrotor_control.safety.config import FailsafeConfig, default_failsafe_params, failsafe_config_from_params
+from hexrotor_control.safety.state_machine import FAILSAFE_STATES
+from hexrotor_control.safety.supervisor import AllocationSupervisor, Output
 from hexrotor_msgs.msg import AllocationStatus, RotorCommand
 
 KEEPING = "keeping the last good one"
 EXACT_WARNING = ("allocation.method=exact: the plain eq. 43 inverse with commands CLIPPED to the limits - "
                  "a comparison mode that loses the vehicle when the wrench is infeasible (Sec. VIII.C)")
+FLOOR_PARAMETER = "envelope.fence.min"  # its z is the ground the open-loop descent aims for
 
 
 class AllocatorNode(Node):
@@ -59,15 +65,14 @@ class AllocatorNode(Node):
         kwargs.setdefault("namespace", "/hexrotor")
         super().__init__("allocator", **kwargs)
         self.airframe = declare_airframe(self)
-        self._params = declare_from_defaults(self, config_defaults("allocator.yaml", "allocator"))
+        defaults = {**default_failsafe_params(), **config_defaults("allocator.yaml", "allocator"),
+                    **_envelope_defaults()}
+        self._params = declare_from_defaults(self, defaults)
         self.settings: AllocatorSettings = settings_from_params(self._params, self.airframe.rotor_count)
-        self._allocator = Allocator(self.airframe)
+        self.failsafe_config: FailsafeConfig = failsafe_config_from_params(self._params)
+        self.supervisor = AllocationSupervisor(self.airframe, self.settings, self.failsafe_config,
+                                               floor=_floor(self._params))
         self._mode = COMMAND_MODES[self.airframe.rotor_kind]
-        self._safe = self.airframe.safe_command.astype(float)
-        self.pairing = WrenchPairing()
-        self.arrivals = ArrivalWatchdog(self._timeouts(self.settings))
-        self._failsafe_reason = ""  # why the output is the safe command ("" = it is not)
-        self._in_failsafe = False
 
         self._rotor_pub = self.create_publisher(RotorCommand, "rotor_cmd", STREAM_QOS)
         self._status_pub = self.create_publisher(AllocationStatus, "allocation/status", STATUS_QOS)
@@ -75,125 +80,92 @@ class AllocatorNode(Node):
         for topic in ("force_cmd", "torque_cmd"):
             self.create_subscription(WrenchStamped, topic, lambda msg, topic=topic: self._on_wrench(msg, topic),
                                      STREAM_QOS)
+        self.create_subscription(JointState, "rotor_state", self._on_rotor_state, STREAM_QOS)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._watchdog = self._make_watchdog()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         if self.settings.method == "exact":
             self.get_logger().warning(EXACT_WARNING)
+        failed = self.supervisor.failed_rotors
         self.get_logger().info(
             f"allocating for airframe {self.airframe.name!r} ({self.airframe.rotor_count} rotors, "
-            f"{self.airframe.rotor_kind}), method {self.settings.method}, up {self.settings.up_source}"
-            + (f", failed rotors {[i + 1 for i in self.settings.failed_rotors]}" if self.settings.failed_rotors else ""))
+            f"{self.airframe.rotor_kind}), method {self.settings.method}, up {self.settings.up_source}; "
+            "waiting for fresh odometry, force_cmd and torque_cmd before sending anything"
+            + (f"; failed rotors {[i + 1 for i in failed]}" if failed else ""))
+        self._flush()
 
     # ------------------------------------------------------------------ inputs
     def _on_odom(self, msg: Odometry) -> None:
         s = self.settings
         parsed = parse_or_reject(self, lambda: odom_from_msg(msg, s.world_frame, s.body_frame), "odom", KEEPING)
-        if parsed is None:
-            return
-        stamp, state = parsed
-        self.arrivals.feed("odometry", steady_now())
-        if self.pairing.add_odometry(stamp, state.attitude):
-            self.get_logger().info("odometry stamp went back in time: pairing restarted", throttle_duration_sec=1.0)
-        self._try_allocate()
+        if parsed is not None:
+            self._publish(self.supervisor.odometry(steady_now(), *parsed))
 
     def _on_wrench(self, msg: WrenchStamped, topic: str) -> None:
         """force_cmd (world force, frame ``world_frame``) or torque_cmd (body torque, ``body_frame``)."""
         force = topic == "force_cmd"
         frame = self.settings.world_frame if force else self.settings.body_frame
         parsed = parse_or_reject(self, lambda: wrench_from_msg(msg, topic, frame), topic, KEEPING)
-        if parsed is None:
-            return
-        stamp, force_value, torque_value = parsed
-        self.arrivals.feed(topic, steady_now())
-        if force:
-            self.pairing.add_force(stamp, force_value)
-        else:
-            self.pairing.add_torque(stamp, torque_value)
-        self._try_allocate()
+        if parsed is not None:
+            stamp, force_value, torque_value = parsed
+            self._publish(self.supervisor.wrench(steady_now(), topic, stamp, force_value if force else torque_value))
 
-    # ---------------------------------------------------------------- watchdog
-    @staticmethod
-    def _timeouts(settings: AllocatorSettings) -> dict[str, float]:
-        return {"odometry": settings.odom_timeout, "force_cmd": settings.wrench_timeout,
-                "torque_cmd": settings.wrench_timeout}
-
-    def _stale_reason(self) -> str:
-        return self.arrivals.stale_reason(steady_now())
-
-    def _update_failsafe(self, reason: str) -> bool:
-        """Track failsafe transitions (logged once each way); True while in failsafe."""
-        if reason and not self._in_failsafe:
-            self._in_failsafe = True
-            self.pairing.restart()
-            self.get_logger().warning(f"failsafe: commanding the safe output ({reason})")
-        elif not reason and self._in_failsafe:
-            self._in_failsafe = False
-            self.get_logger().info("failsafe cleared: inputs fresh, allocating again")
-        self._failsafe_reason = reason
-        return self._in_failsafe
+    def _on_rotor_state(self, msg: JointState) -> None:
+        parsed = parse_or_reject(self, lambda: (stamp_ns(msg.header.stamp), rotor_state_from_msg(msg, self.airframe)),
+                                 "rotor_state", "rotor-failure detection skips it")
+        if parsed is not None:
+            self._publish(self.supervisor.rotor_state(steady_now(), *parsed))
 
     def _on_watchdog(self) -> None:
-        if self._update_failsafe(self._stale_reason()):
-            self._publish_safe(self._failsafe_reason)
+        self._publish(self.supervisor.tick(steady_now()))
 
     def _make_watchdog(self):
         return self.create_timer(1.0 / self.settings.failsafe_rate, self._on_watchdog, clock=self._steady)
 
-    # -------------------------------------------------------------- allocation
-    def _try_allocate(self) -> None:
-        if self._update_failsafe(self._stale_reason()):
-            return
-        demand = self.pairing.take()
-        if demand is None:
-            return
-        s = self.settings
-        up = up_direction(s.up_source, demand.attitude)
-        wrench = body_wrench_demand(demand.attitude, demand.world_force, demand.torque)  # eq. 43: R^T f0
-        try:
-            result = self._allocator.allocate(wrench, up=up, failed=s.failed_rotors, method=s.method)
-        except ValueError as exc:  # not expected after validation; never crash the loop
-            self.get_logger().error(f"allocation failed: {exc}", throttle_duration_sec=1.0)
-            self._publish_safe(f"allocation failed: {exc}", demand.stamp_ns, wrench)
-            return
-        self._publish(demand, result, infeasibility_reason(result, up))
+    # ------------------------------------------------------------------ outputs
+    def _publish(self, outputs: list[Output]) -> None:
+        self._flush()
+        for out in outputs:
+            stamp = out.stamp_ns if out.stamp_ns is not None else self.get_clock().now().nanoseconds
+            command = rotor_command_to_msg(stamp, self.settings.body_frame, self._mode, out.commands)
+            status = allocation_status_to_msg(command.header, out.demanded, out.achieved, out.saturated, out.feasible,
+                                              out.failsafe, out.method, out.reason, out.solve_time, out.state)
+            self._rotor_pub.publish(command)
+            self._status_pub.publish(status)
 
-    def _publish(self, demand: PairedDemand, result: AllocationResult, reason: str) -> None:
-        command = rotor_command_to_msg(demand.stamp_ns, self.settings.body_frame, self._mode, result.commands)
-        status = allocation_status_to_msg(command.header, result.demanded_wrench, result.achieved_wrench,
-                                          result.saturated | result.failed, result.feasible, False, result.method,
-                                          reason, result.solve_time_s)
-        self._rotor_pub.publish(command)
-        self._status_pub.publish(status)
-
-    def _publish_safe(self, reason: str, stamp_ns: int | None = None, demanded: np.ndarray | None = None) -> None:
-        if stamp_ns is None:
-            stamp_ns = self.get_clock().now().nanoseconds
-        command = rotor_command_to_msg(stamp_ns, self.settings.body_frame, self._mode, self._safe)
-        failed = np.zeros(self.airframe.rotor_count, dtype=bool)
-        failed[list(self.settings.failed_rotors)] = True
-        status = allocation_status_to_msg(command.header, np.zeros(6) if demanded is None else demanded,
-                                          self._allocator.model.wrench(self._safe),
-                                          at_limits(self.airframe, self._safe) | failed,
-                                          False, True, "failsafe", reason, 0.0)
-        self._rotor_pub.publish(command)
-        self._status_pub.publish(status)
+    def _flush(self) -> None:
+        """Log the supervisor's transitions (each once) and events."""
+        log = self.get_logger()
+        for event in self.supervisor.events:
+            log.warning(event)
+        self.supervisor.events.clear()
+        for t in self.supervisor.transitions:
+            text = f"failsafe state {t.source} -> {t.target}: {t.reason}"
+            if t.target in FAILSAFE_STATES:  # one call site per severity (rclpy requires it)
+                log.warning(text)
+            else:
+                log.info(text)
+        self.supervisor.transitions.clear()
 
     # -------------------------------------------------------------- parameters
     def _on_set_parameters(self, parameters):
         updates = {p.name: p.value for p in parameters}
-        fixed = sorted(name for name in updates if name.startswith("airframe."))
+        fixed = sorted(name for name in updates if name.startswith("airframe.") or name.startswith("envelope."))
         if fixed:
-            return set_parameters_result(False, f"{', '.join(fixed)}: the airframe is read at start; "
-                                                "restart the allocator to change it")
+            return set_parameters_result(False, f"{', '.join(fixed)}: read at start; restart the allocator to change it")
         merged = dict(self._params)
         merged.update((name, value) for name, value in updates.items() if name in self._params)
         try:
             settings = settings_from_params(merged, self.airframe.rotor_count)
+            config = failsafe_config_from_params(merged)
         except ValueError as exc:
             return set_parameters_result(False, str(exc))
-        previous, self._params, self.settings = self.settings, merged, settings
-        self.arrivals.timeouts = self._timeouts(settings)
+        if set(self.supervisor.told_failed) - set(settings.failed_rotors):
+            return set_parameters_result(False, "failed_rotors: a failed rotor stays failed until the allocator "
+                                                "restarts (failsafes are latched)")
+        previous, self._params = self.settings, merged
+        self.settings, self.failsafe_config = settings, config
+        self.supervisor.reconfigure(settings, config)
         if settings.failsafe_rate != previous.failsafe_rate:
             self.destroy_timer(self._watchdog)
             self._watchdog = self._make_watchdog()
@@ -201,7 +173,20 @@ class AllocatorNode(Node):
             self.get_logger().warning(EXACT_WARNING)
         if settings != previous:
             self.get_logger().info(f"allocator settings: {settings}")
+        self._flush()
         return set_parameters_result(True)
+
+
+def _envelope_defaults() -> dict:
+    try:
+        defaults = config_defaults("envelope.yaml", "allocator")
+    except ValueError:  # no envelope file: the ground is at z = 0
+        defaults = {}
+    return {FLOOR_PARAMETER: defaults.get(FLOOR_PARAMETER, [-1e3, -1e3, 0.0])}
+
+
+def _floor(params: dict) -> float:
+    return float(numbers(FLOOR_PARAMETER, params[FLOOR_PARAMETER], 3)[2])
 
 
 def main(args: list[str] | None = None) -> int:
