@@ -57,8 +57,10 @@ class SupervisedTrace:
 def fly_supervised(airframe: Airframe, setpoint: Setpoint, duration: float, faults: Faults = Faults(),
                    settings: AllocatorSettings | None = None, failsafe: FailsafeConfig | None = None,
                    sim_config: SimulationConfig | None = None, initial: SimulatorState | None = None,
-                   loop: LoopSettings | None = None, failsafe_rate: float = 20.0, floor: float = 0.0) -> SupervisedTrace:
-    """Fly a constant ``setpoint`` for ``duration`` s with the faults injected."""
+                   loop: LoopSettings | None = None, failsafe_rate: float = 20.0, floor: float = 0.0,
+                   delay_periods: int = 0) -> SupervisedTrace:
+    """Fly a constant ``setpoint`` for ``duration`` s with the faults injected; the commands act
+    ``delay_periods`` control periods late (0: at once, as in lockstep; real time is about 1)."""
     loop = loop or LoopSettings()
     settings = settings or AllocatorSettings()
     supervisor = AllocationSupervisor(airframe, settings, failsafe or FailsafeConfig(), floor=floor)
@@ -69,6 +71,7 @@ def fly_supervised(airframe: Airframe, setpoint: Setpoint, duration: float, faul
     tick_period = 1.0 / failsafe_rate
     next_tick = 0.0
     commands = simulator.rotor_speeds
+    pending = [commands] * delay_periods
     frozen_stamp: int | None = None
     position_reference = PositionReference(position=np.asarray(setpoint.position, dtype=float))
     attitude_reference = AttitudeReference(attitude=np.asarray(setpoint.attitude, dtype=float))
@@ -113,7 +116,8 @@ def fly_supervised(airframe: Airframe, setpoint: Setpoint, duration: float, faul
         trace.state.append(supervisor.state)
         trace.on_ground.append(simulator.on_ground)
         if k < steps:
-            simulator.advance(commands, period)
+            pending.append(commands)
+            simulator.advance(pending.pop(0), period)
     return trace
 
 

@@ -32,8 +32,8 @@ class FailsafeConfig:
     attitude_gain: float = 3.0  # e, 1/s
     rate_gain: float = 6.0  # d, 1/s
     # thrust-axis fallback after a rotor failure: tilt of the thrust axis, PD per unit inertia
-    tilt_gain: float = 100.0  # 1/s^2
-    tilt_rate_gain: float = 20.0  # 1/s
+    tilt_gain: float = 50.0  # 1/s^2
+    tilt_rate_gain: float = 14.0  # 1/s
     # rotor-failure detection: |measured - expected| above this share of the command range ...
     rotor_detect: bool = True
     rotor_detect_threshold: float = 0.15

@@ -1,0 +1,417 @@
+"""System tests of the flight-safety design: each fault of the safety issue's table, with real processes over DDS.
+
+The four nodes run as separate processes in real time (`hexrotor run ...`, the node set's own
+parameter files), the vehicle hovering at 2 m (``start_hovering``). The simulator's odometry is
+published as ``odom_raw`` and the position controller's force as ``force_raw``; this test relays
+both to ``odom`` and ``force_cmd``, which is where it injects the faults (gaps, frozen stamps,
+NaN, a 1 ns offset). What each test measures from the simulator's own odometry: touchdown speed,
+altitude lost before a landing began, horizontal excursion, time from the fault to the first
+failsafe status. Every wait is bounded and on a condition. ``failsafe.hold_time`` is shortened
+to 1 s to keep the runs short (the default, 5 s, only lengthens the hold).
+"""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from hexrotor_bringup.node_set import NODES, params_files, ros_arguments
+from hexrotor_control.model.airframe import load_airframe
+from hexrotor_control.model.geometry import level_attitude
+from hexrotor_control.model.params import default_airframe_path
+from hexrotor_control.nodes.common import RECORDED_STREAM_QOS, SETPOINT_QOS, STATUS_QOS, STREAM_QOS
+from hexrotor_control.nodes.convert import odom_from_msg, pose_setpoint_to_msg, stamp_ns
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rclpy.experimental import EventsExecutor
+from scipy.spatial.transform import Rotation
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from conftest import wait_for
+from hexrotor_msgs.msg import AllocationStatus, RotorCommand
+
+pytestmark = pytest.mark.system
+
+AIRFRAME = load_airframe(default_airframe_path())
+LEVEL = level_attitude(0.0, AIRFRAME)
+HOVER = np.array([0.0, 0.0, 2.0])
+MAX_TOUCHDOWN = 1.0  # m/s
+START_TIMEOUT = 60.0  # s: processes up, discovered, hovering
+SPEC = {spec.name: spec for spec in NODES}
+OVERRIDES = {
+    "simulator": {"start_hovering": "true", "simulation.initial_position": "[0.0,0.0,2.0]",
+                  "rotor_cmd_loss.hold_time": "1.0"},
+    "allocator": {"failsafe.hold_time": "1.0"},
+    "position_controller": {},
+    "attitude_controller": {},
+}
+REMAPS = {"simulator": ["-r", "odom:=odom_raw"], "position_controller": ["-r", "force_cmd:=force_raw"]}
+
+
+@dataclass
+class Faults:
+    """What the relay does to odom and force_cmd (changed by the test while it runs)."""
+
+    drop_odometry: bool = False
+    frozen_stamp: int | None = None  # odometry republished with this stamp
+    freeze_odometry: bool = False
+    nan_force: bool = False
+    force_offset_ns: int = 0
+
+
+@dataclass
+class Record:
+    odometry: list[tuple[float, np.ndarray, np.ndarray]] = field(default_factory=list)  # (wall, position, velocity)
+    odometry_stamps: list[int] = field(default_factory=list)  # ns, the simulator's sim time, parallel
+    statuses: list[tuple[float, AllocationStatus]] = field(default_factory=list)
+    rotor_cmd_times: list[float] = field(default_factory=list)
+    simulator_status: list[DiagnosticStatus] = field(default_factory=list)
+
+
+class Flight:
+    """The node set hovering at 2 m, a relay for fault injection and an observer, spun from the test thread."""
+
+    def __init__(self, processes, context, namespace: str, extra: dict[str, dict[str, str]] | None = None) -> None:
+        self.processes, self.namespace = processes, namespace
+        self.extra = extra or {}
+        self.procs = {}
+        for name in ("simulator", "position_controller", "attitude_controller", "allocator"):
+            self.start(name)
+        self.node = rclpy.create_node("safety_test", namespace=namespace, context=context)
+        self.executor = EventsExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.faults = Faults()
+        self.record = Record()
+        n = self.node
+        self.odom_pub = n.create_publisher(Odometry, "odom", STREAM_QOS)
+        self.force_pub = n.create_publisher(WrenchStamped, "force_cmd", STREAM_QOS)
+        self.pose_pub = n.create_publisher(PoseStamped, "setpoint/pose", SETPOINT_QOS)
+        self.trajectory_pub = n.create_publisher(MultiDOFJointTrajectory, "setpoint/trajectory", SETPOINT_QOS)
+        self.rotor_cmd_pub = n.create_publisher(RotorCommand, "rotor_cmd", STREAM_QOS)
+        n.create_subscription(Odometry, "odom_raw", self._on_odom, RECORDED_STREAM_QOS)
+        n.create_subscription(WrenchStamped, "force_raw", self._on_force, STREAM_QOS)
+        n.create_subscription(AllocationStatus, "allocation/status",
+                              lambda m: self.record.statuses.append((time.monotonic(), m)), STATUS_QOS)
+        n.create_subscription(RotorCommand, "rotor_cmd",
+                              lambda m: self.record.rotor_cmd_times.append(time.monotonic()), STREAM_QOS)
+        n.create_subscription(DiagnosticStatus, "simulator/status", self.record.simulator_status.append, STATUS_QOS)
+        self.spin_until(lambda: self.hovering(), START_TIMEOUT, "the node set hovering under nominal allocation")
+
+    def start(self, name: str):
+        spec = SPEC[name]
+        overrides = {**OVERRIDES[name], **self.extra.get(name, {})}
+        args = ros_arguments(spec, self.namespace, params_files(spec), overrides) + REMAPS.get(name, [])
+        self.procs[name] = self.processes.start(f"{name}{len(self.processes.procs)}",
+                                                ["hexrotor", "run", spec.package, spec.executable, *args])
+        return self.procs[name]
+
+    def kill(self, name: str) -> None:
+        os.killpg(self.procs[name].pid, signal.SIGKILL)
+        self.procs[name].wait(timeout=10)
+
+    # -- the relay
+    def _on_odom(self, msg: Odometry) -> None:
+        _, state = odom_from_msg(msg)
+        self.record.odometry.append((time.monotonic(), state.position.copy(), state.velocity.copy()))
+        self.record.odometry_stamps.append(stamp_ns(msg.header.stamp))
+        f = self.faults
+        if f.drop_odometry:
+            return
+        if f.freeze_odometry:
+            if f.frozen_stamp is None:
+                f.frozen_stamp = stamp_ns(msg.header.stamp)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(f.frozen_stamp, 1_000_000_000)
+        self.odom_pub.publish(msg)
+
+    def _on_force(self, msg: WrenchStamped) -> None:
+        f = self.faults
+        if f.nan_force:
+            msg.wrench.force.x = math.nan
+        if f.force_offset_ns:
+            ns = stamp_ns(msg.header.stamp) + f.force_offset_ns
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+        self.force_pub.publish(msg)
+
+    # -- waiting
+    def spin_until(self, predicate, timeout: float, what: str) -> None:
+        def check() -> bool:
+            self.executor.spin_once(timeout_sec=0.005)
+            return predicate()
+        wait_for(check, timeout, interval=0.0, what=what)
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        self.spin_until(lambda: time.monotonic() >= end, seconds + 5.0, f"{seconds} s of flight")
+
+    def state(self) -> str:
+        return self.record.statuses[-1][1].state if self.record.statuses else ""
+
+    def hovering(self) -> bool:
+        odometry = self.record.odometry
+        return (self.state() == "nominal" and len(odometry) > 200
+                and np.linalg.norm(odometry[-1][1] - HOVER) < 0.02 and np.linalg.norm(odometry[-1][2]) < 0.02)
+
+    def wait_state(self, state: str, timeout: float = 30.0) -> None:
+        self.spin_until(lambda: self.state() == state, timeout, f"allocation/status state {state!r}")
+
+    def states_since(self, t0: float) -> list[str]:
+        """The allocator's states from ``t0`` on, each run of one state once, leading nominal left out."""
+        seen: list[str] = []
+        for t, status in self.record.statuses:
+            if t >= t0 and (not seen or seen[-1] != status.state) and (seen or status.state != "nominal"):
+                seen.append(status.state)
+        return seen
+
+    def landed_and_still(self) -> bool:
+        odometry = self.record.odometry
+        return bool(odometry) and odometry[-1][1][2] < 1e-3 and np.linalg.norm(odometry[-1][2]) < 1e-3
+
+    def set_parameter(self, node: str, name: str, value: float) -> tuple[bool, str]:
+        client = self.node.create_client(SetParameters, f"{self.namespace}/{node}/set_parameters")
+        self.spin_until(client.service_is_ready, 15.0, f"{node}/set_parameters")
+        request = SetParameters.Request(parameters=[ParameterMsg(
+            name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)))])
+        future = client.call_async(request)
+        self.spin_until(future.done, 15.0, f"set {node} {name}")
+        result = future.result().results[0]
+        return result.successful, result.reason
+
+    # -- figures
+    def outcome(self, fault_time: float, landing: tuple[str, ...] = ("land", "descent", "landed")) -> dict[str, float]:
+        """Figures from ``fault_time`` on; the altitude loss counts until a state in ``landing``."""
+        rows = [(t, p, v) for t, p, v in self.record.odometry if t >= fault_time]
+        p0 = rows[0][1]
+        landing_started = next((t for t, s in self.record.statuses if t >= fault_time
+                                and s.state in landing), math.inf)
+        touchdown = 0.0
+        for (_, _, v_before), (_, p, _) in zip(rows, rows[1:]):
+            if p[2] <= 1e-4:
+                touchdown = abs(float(v_before[2]))
+                break
+        first = next((t for t, s in self.record.statuses if t >= fault_time and s.failsafe), math.inf)
+        return {
+            "touchdown_speed": touchdown,
+            "altitude_loss": max(float(p0[2] - min((p[2] for t, p, _ in rows if t < landing_started),
+                                                   default=p0[2])), 0.0),
+            "excursion": max(float(np.linalg.norm(p[:2] - p0[:2])) for _, p, _ in rows),
+            "first_failsafe": first - fault_time,
+        }
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def flight(processes, rclpy_context, ros_namespace):
+    flights: list[Flight] = []
+
+    def make(extra: dict[str, dict[str, str]] | None = None) -> Flight:
+        flights.append(Flight(processes, rclpy_context, ros_namespace, extra))
+        return flights[-1]
+
+    yield make
+    for f in flights:
+        f.close()
+
+
+def report(name: str, figures: dict[str, float]) -> None:
+    print(f"{name}: " + ", ".join(f"{k} {v:.3f}" for k, v in figures.items()))
+
+
+# ------------------------------------------------------------------------- faults that land
+@pytest.mark.parametrize("controller", ["position_controller", "attitude_controller"])
+def test_a_killed_controller_is_held_through_then_landed_slowly(flight, controller: str) -> None:
+    f = flight()
+    fault = time.monotonic()
+    f.kill(controller)
+    f.spin_until(f.landed_and_still, 40.0, "hold, land and rest on the ground")
+    f.wait_state("landed")
+    figures = f.outcome(fault)
+    report(f"{controller} SIGKILL", figures)
+    assert f.states_since(fault) == ["hold", "land", "landed"]
+    assert 0.0 < figures["touchdown_speed"] <= MAX_TOUCHDOWN, figures
+    assert figures["altitude_loss"] < 0.1 and figures["excursion"] < 0.1, figures
+    assert 0.3 < figures["first_failsafe"] < 3.0, figures  # the 0.5 s watchdog (loose: a busy machine)
+    status = f.record.statuses[-1][1]
+    assert status.method == "safe" and list(status.saturated) == [True] * 6  # motors off on the ground
+
+
+def test_frozen_odometry_stamp_descends_open_loop_and_stops_on_the_ground(flight) -> None:
+    f = flight()
+    fault = time.monotonic()
+    f.faults.freeze_odometry = True
+    f.spin_until(f.landed_and_still, 40.0, "open-loop descent to the ground")
+    f.wait_state("landed", 40.0)
+    figures = f.outcome(fault)
+    report("frozen odometry stamp", figures)
+    assert f.states_since(fault) == ["descent", "landed"]  # nothing is published during the grace
+    assert 0.0 < figures["touchdown_speed"] <= MAX_TOUCHDOWN, figures
+
+
+def test_force_stamped_one_ns_off_is_no_progress_held_then_landed(flight) -> None:
+    f = flight()
+    fault = time.monotonic()
+    f.faults.force_offset_ns = 1
+    f.spin_until(f.landed_and_still, 40.0, "hold, land and rest on the ground")
+    figures = f.outcome(fault)
+    report("force stamped 1 ns off", figures)
+    statuses = [s for t, s in f.record.statuses if t >= fault and s.state == "hold"]
+    assert statuses and "no allocation for" in statuses[0].reason, statuses[:1]
+    assert 0.0 < figures["touchdown_speed"] <= MAX_TOUCHDOWN and figures["excursion"] < 0.1, figures
+
+
+def test_a_killed_allocator_is_landed_by_the_vehicle_and_a_restarted_one_sends_nothing_stale(flight) -> None:
+    f = flight()
+    fault = time.monotonic()
+    f.kill("allocator")
+    f.spin_until(lambda: f.record.simulator_status and "landed" in f.record.simulator_status[-1].message
+                 and f.landed_and_still(), 40.0, "the simulated flight controller landing")
+    figures = f.outcome(fault)
+    del figures["altitude_loss"], figures["first_failsafe"]  # no allocator status: the simulator landed it
+    report("allocator SIGKILL", figures)
+    assert 0.0 < figures["touchdown_speed"] <= MAX_TOUCHDOWN and figures["excursion"] < 0.1, figures
+    assert any("rotor_cmd lost: hold" in s.message for s in f.record.simulator_status)
+    restarted = time.monotonic()
+    f.start("allocator")
+    f.spin_until(lambda: any(t > restarted for t, _ in f.record.statuses), 30.0, "the restarted allocator")
+    first = next(s for t, s in f.record.statuses if t > restarted)
+    assert first.state == "nominal" and not first.failsafe, first  # nothing before its inputs were fresh
+
+
+# ------------------------------------------------------------------------- faults recovered
+def test_an_odometry_gap_of_one_second_is_flown_through_and_recovered(flight) -> None:
+    f = flight()
+    fault = time.monotonic()
+    f.faults.drop_odometry = True
+    f.spin_for(1.0)
+    f.faults.drop_odometry = False
+    f.spin_until(lambda: f.state() == "nominal" and f.hovering(), 30.0, "back to nominal hover")
+    figures = f.outcome(fault, landing=("land", "landed"))  # the short open-loop descent counts as loss
+    report("odometry gap 1 s", figures)
+    assert f.states_since(fault)[:2] == ["descent", "hold"] and figures["touchdown_speed"] == 0.0, figures
+    assert figures["altitude_loss"] < 0.5 and figures["excursion"] < 0.1, figures
+
+
+def test_one_second_of_nan_force_is_held_and_recovered(flight) -> None:
+    f = flight()
+    fault = time.monotonic()
+    f.faults.nan_force = True
+    f.spin_for(1.0)
+    f.faults.nan_force = False
+    f.spin_until(lambda: f.state() == "nominal" and f.hovering(), 30.0, "back to nominal hover")
+    figures = f.outcome(fault)
+    report("NaN force 1 s", figures)
+    assert f.states_since(fault) == ["hold", "nominal"], f.states_since(fault)
+    assert figures["touchdown_speed"] == 0.0 and figures["altitude_loss"] < 0.05, figures
+
+
+# ------------------------------------------------------------------------- rotor failures
+ROTOR_FAILURE_AT = 15.0  # s of simulated time (the simulator reads failures at start): hovering by then
+
+
+@pytest.mark.parametrize("rotor", [1, 3])
+def test_a_rotor_failing_in_hover_is_detected_and_landed(flight, rotor: int) -> None:
+    f = flight({"simulator": {"simulation.failure_rotors": f"[{rotor}]",
+                              "simulation.failure_times": f"[{ROTOR_FAILURE_AT}]"}})
+    assert f.state() == "nominal"
+    f.spin_until(lambda: f.state() == "hold", ROTOR_FAILURE_AT + 30.0, "the rotor failure detected")
+    status = next(s for t, s in f.record.statuses if s.state == "hold")
+    assert f"rotor failure detected (rotor {rotor}:" in status.reason and status.method == "thrust_axis", status
+    # the failure in wall time: when the simulator's odometry reached the failure's sim time
+    index = next(i for i, ns in enumerate(f.record.odometry_stamps) if ns >= ROTOR_FAILURE_AT * 1e9)
+    fault = f.record.odometry[index][0]
+    f.spin_until(f.landed_and_still, 40.0, "reorient, hold, land")
+    f.wait_state("landed")
+    figures = f.outcome(fault)
+    report(f"rotor {rotor} failure", figures)
+    assert f.states_since(fault) == ["hold", "land", "landed"], f.states_since(fault)
+    assert 0.0 < figures["touchdown_speed"] <= MAX_TOUCHDOWN, figures
+    assert figures["altitude_loss"] < 1.0 and figures["excursion"] < 1.0, figures
+
+
+# ------------------------------------------------------------------------- bad setpoints and parameters
+def hold_figures(f: Flight, since: float) -> dict[str, float]:
+    rows = [p for t, p, _ in f.record.odometry if t >= since]
+    return {"altitude_error": max(abs(p[2] - HOVER[2]) for p in rows),
+            "horizontal_error": max(float(np.linalg.norm(p[:2] - HOVER[:2])) for p in rows)}
+
+
+def never_failsafe(f: Flight, since: float) -> bool:
+    return all(not s.failsafe for t, s in f.record.statuses if t >= since)
+
+
+@pytest.mark.parametrize(("name", "axis", "angle"), [
+    ("180 deg about x", [1.0, 0.0, 0.0], 180.0),
+    ("50 deg about a diagonal", [1.0, 1.0, 0.0], 50.0),
+])
+def test_an_attitude_the_airframe_cannot_hover_at_is_replaced_and_never_crashes(flight, processes, name, axis,
+                                                                                angle) -> None:
+    f = flight()
+    requested = (Rotation.from_rotvec(np.radians(angle) * np.asarray(axis) / np.linalg.norm(axis))
+                 * Rotation.from_quat(LEVEL)).as_quat()
+    since = time.monotonic()
+    f.pose_pub.publish(pose_setpoint_to_msg(HOVER, requested))
+    f.spin_for(8.0)
+    figures = hold_figures(f, since)
+    report(f"attitude {name}", figures)
+    assert never_failsafe(f, since) and figures["altitude_error"] < 0.5 and figures["horizontal_error"] < 0.5, figures
+    log = processes.log(next(n for n, _, _ in processes.procs if n.startswith("attitude_controller")))
+    assert "not hoverable" in log and "replaced by" in log, log[-2000:]
+
+
+@pytest.mark.parametrize("frame", ["base_link", "map"])
+def test_a_pose_setpoint_in_another_frame_is_refused(flight, processes, frame: str) -> None:
+    f = flight()
+    since = time.monotonic()
+    msg = pose_setpoint_to_msg(np.zeros(3), None)  # (0, 0, 0) in base_link would be "go to the ground"
+    msg.header.frame_id = frame
+    f.pose_pub.publish(msg)
+    position_log = next(n for n, _, _ in processes.procs if n.startswith("position_controller"))
+    f.spin_until(lambda: "setpoint/pose rejected" in processes.log(position_log), 20.0, "the frame refused")
+    f.spin_for(2.0)
+    figures = hold_figures(f, since)
+    assert figures["altitude_error"] < 0.01 and figures["horizontal_error"] < 0.01, figures
+    assert frame in processes.log(position_log)
+
+
+def test_gains_outside_the_stable_region_and_absurd_timeouts_are_refused_live(flight) -> None:
+    f = flight()
+    since = time.monotonic()
+    for node, name, value, text in (("position_controller", "natural_frequency", 100.0, "unstable"),
+                                    ("attitude_controller", "rate_gain", 1000.0, "rate_gain"),
+                                    ("position_controller", "odom_timeout", 1e9, "must be <= 2"),
+                                    ("allocator", "odom_timeout", 1e9, "must be <= 2")):
+        ok, reason = f.set_parameter(node, name, value)
+        assert not ok and text in reason, (node, name, reason)
+    f.spin_for(2.0)
+    figures = hold_figures(f, since)
+    assert never_failsafe(f, since) and figures["altitude_error"] < 0.01, figures
+
+
+def test_out_of_range_rotor_commands_are_refused_and_counted_by_the_simulator(flight) -> None:
+    f = flight()
+    f.spin_until(lambda: f.rotor_cmd_pub.get_subscription_count() >= 1, 20.0, "the simulator subscribing rotor_cmd")
+    since = time.monotonic()
+    for bad in (-900.0, 1e6):
+        command = RotorCommand(mode=RotorCommand.MODE_ROTOR_SPEED, values=[bad] + [532.0] * 5)
+        command.header.frame_id = "base_link"
+        f.rotor_cmd_pub.publish(command)
+
+    def counted() -> bool:
+        return any(v.key == "rejected_commands" and int(v.value) >= 2 for s in f.record.simulator_status
+                   for v in s.values)
+
+    f.spin_until(counted, 20.0, "two rejected commands in simulator/status")
+    f.spin_for(1.0)
+    figures = hold_figures(f, since)
+    assert figures["altitude_error"] < 0.01 and figures["horizontal_error"] < 0.01, figures
