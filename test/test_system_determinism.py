@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from hexrotor_bringup.analysis.scenarios import START, TRANSLATION_STEP, attitude_step_target, step_axis
 from hexrotor_bringup.flight import Flight, fly_node_set
+from hexrotor_control.control.envelope import default_envelope
 from hexrotor_control.model.airframe import load_airframe
 from hexrotor_control.model.geometry import level_attitude
 from hexrotor_control.model.params import airframe_path
@@ -67,7 +68,8 @@ def _in_process(flight: Flight) -> dict[str, np.ndarray]:
     target = attitude_step_target(airframe) if flight.attitude_step else level
     reference = "slew" if "attitude_controller:reference.mode:=slew" in flight.params else "step"
     return fly_in_process(airframe, [Setpoint(0.0, START + flight.step, target)], flight.duration,
-                          LoopSettings(attitude_reference=reference), initial=hover_state(airframe, START, level)).arrays()
+                          LoopSettings(attitude_reference=reference, envelope=default_envelope(airframe)),
+                          initial=hover_state(airframe, START, level)).arrays()
 
 
 def _assert_same_trace(node: dict[str, np.ndarray], core: dict[str, np.ndarray]) -> None:

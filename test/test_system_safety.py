@@ -34,7 +34,7 @@ from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rclpy.experimental import EventsExecutor
 from scipy.spatial.transform import Rotation
-from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from conftest import wait_for
 from hexrotor_msgs.msg import AllocationStatus, RotorCommand

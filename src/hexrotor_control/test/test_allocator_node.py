@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 import re
 import signal
-import time
 from typing import Any, Callable
 
 import numpy as np
@@ -415,10 +414,6 @@ def test_installed_executable_runs_with_params_file_and_namespace(rclpy_context,
     executor = EventsExecutor(context=rclpy_context)
     executor.add_node(probe)
     try:
-        def spun() -> bool:
-            executor.spin_once(timeout_sec=0.01)
-            return len(statuses) >= 5 or proc.poll() is not None
-
         # nothing is published while no input is fresh: feed one sample of each and get its answer
         odom = probe.create_publisher(Odometry, "odom", STREAM_QOS)
         force = probe.create_publisher(WrenchStamped, "force_cmd", STREAM_QOS)

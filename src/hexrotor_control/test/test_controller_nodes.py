@@ -21,6 +21,7 @@ rclpy = pytest.importorskip("rclpy")
 
 from builtin_interfaces.msg import Duration  # noqa: E402
 from geometry_msgs.msg import PoseStamped, Transform, Twist, WrenchStamped  # noqa: E402
+from hexrotor_control.control.envelope import default_envelope
 from hexrotor_control.control.laws import (
     AttitudeController,
     AttitudeGains,
@@ -29,7 +30,7 @@ from hexrotor_control.control.laws import (
     PositionGains,
     PositionReference,
 )
-from hexrotor_control.control.parameters import attitude_gains_from_params, position_gains_from_params
+from hexrotor_control.control.parameters import ODOM_TIMEOUT_MAX, attitude_gains_from_params, position_gains_from_params
 from hexrotor_control.control.setpoints import AttitudeShaper, SetpointTracker
 from hexrotor_control.control.slew import AttitudeSlew, SlewLimits
 from hexrotor_control.model.airframe import load_airframe
@@ -37,7 +38,7 @@ from hexrotor_control.model.geometry import level_attitude, level_yaw, reference
 from hexrotor_control.model.params import default_airframe_path
 from hexrotor_control.model.state import VehicleState
 from hexrotor_control.nodes.attitude_controller import AttitudeControllerNode
-from hexrotor_control.nodes.common import SETPOINT_QOS, STREAM_QOS
+from hexrotor_control.nodes.common import SETPOINT_QOS, STREAM_QOS, node_main
 from hexrotor_control.nodes.convert import TrajectoryPoint, odom_to_msg, set_stamp, stamp_ns
 from hexrotor_control.nodes.position_controller import PositionControllerNode
 from nav_msgs.msg import Odometry  # noqa: E402
@@ -321,9 +322,9 @@ def test_nan_odometry_is_rejected_without_output(rig: Rig) -> None:
 
 # ---------------------------------------------------------------- staleness
 def test_stale_odometry_stops_output_and_fresh_odometry_resumes(rig: Rig) -> None:
-    # A generous timeout while odometry flows (a busy machine may be slow between two samples),
-    # then a short one set live: only the silence after the last sample can trip it.
-    overrides = [Parameter("odom_timeout", value=60.0), Parameter("use_sim_time", value=True),
+    # The longest timeout allowed while odometry flows (a busy machine may be slow between two
+    # samples), then a short one set live: only the silence after the last sample can trip it.
+    overrides = [Parameter("odom_timeout", value=ODOM_TIMEOUT_MAX), Parameter("use_sim_time", value=True),
                  Parameter("integral_gain", value=1.0)]
     node = rig.add(PositionControllerNode, parameter_overrides=overrides)  # no /clock: ROS time stands still
     rig.send_odom(T0, state(position=(0.0, 0.0, 0.0)))
@@ -383,6 +384,47 @@ def test_live_attitude_parameters_gains_vectors_and_mode(rig: Rig) -> None:
     np.testing.assert_allclose(torque(msg), expected, atol=1e-12)
 
 
+def test_live_unstable_gains_and_an_off_watchdog_are_refused_with_the_reason(rig: Rig) -> None:
+    position = rig.add(PositionControllerNode)
+    attitude = rig.add(AttitudeControllerNode, parameter_overrides=step_mode())
+    lag = "with the 0.1 s motor lag"
+    for node, name, value, reason in (
+        (position, "natural_frequency", 100.0, f"natural_frequency=100 with damping_ratio=0.7, integral_gain=0: the "
+                                               f"position loop {lag} is unstable (poles"),
+        (position, "odom_timeout", 1e9, "odom_timeout: must be <= 2 (s); got 1000000000.0"),
+        (attitude, "rate_gain", 1000.0, f"rate_gain=1000 with attitude_gain=6.28319: the attitude loop {lag} is "
+                                        "damped too little (smallest pole damping 0.0343 < 0.1"),
+        (attitude, "odom_timeout", 1e9, "odom_timeout: must be <= 2 (s)"),
+    ):
+        old, gains = node.get_parameter(name).value, node.controller.gains
+        (result,) = node.set_parameters([Parameter(name, value=value)])
+        assert not result.successful and result.reason.startswith(reason), result.reason
+        assert node.get_parameter(name).value == old and node.controller.gains == gains  # nothing applied
+    assert "natural_frequency <= 9.58" in position.set_parameters([Parameter("natural_frequency", value=100.0)])[0].reason
+    assert position.watchdog.timeouts["odometry"] == attitude.watchdog.timeouts["odometry"] == 0.5
+    # still flying the shipped gains
+    vehicle = state(position=(0.2, 0.0, 0.9), velocity=(0.0, 0.3, 0.0), attitude=tilted(0.0), rate=(0.1, 0.2, 0.3))
+    force_msg, torque_msg = rig.send_odom(T0, vehicle, ("force_cmd", "torque_cmd"))
+    expected_force = PositionController.from_airframe(AIRFRAME, position_gains()).update(
+        0.0, vehicle, PositionReference(position=vehicle.position)).force
+    np.testing.assert_allclose(force(force_msg), expected_force, atol=1e-9)
+    level = AttitudeReference(attitude=level_attitude(level_yaw(vehicle.attitude, NORMAL), NORMAL))  # no setpoint yet
+    expected_torque = AttitudeController.from_airframe(AIRFRAME, attitude_gains()).update(0.0, vehicle, level).torque
+    np.testing.assert_allclose(torque(torque_msg), expected_torque, atol=1e-12)
+
+
+@pytest.mark.parametrize("node_class,argument,reason", [
+    (PositionControllerNode, "natural_frequency:=100", "natural_frequency=100 with damping_ratio=0.7"),
+    (AttitudeControllerNode, "rate_gain:=1000.0", "rate_gain=1000 with attitude_gain=6.28319"),
+    (PositionControllerNode, "odom_timeout:=1e9", "odom_timeout: must be <= 2 (s)"),
+], ids=["natural_frequency", "rate_gain", "odom_timeout"])
+def test_unstable_gains_at_start_are_one_line_and_exit_status_2(ros_domain_id: int, capsys: Any, node_class: type,
+                                                                argument: str, reason: str) -> None:
+    status = node_main(node_class, ["controller", "--ros-args", "-p", argument])
+    errors = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert status == 2 and len(errors) == 1 and reason in errors[0], errors
+
+
 # ---------------------------------------------------------------- names
 def test_default_namespace_and_remap(rclpy_context: Any) -> None:
     rig = Rig(rclpy_context, namespace="/hex1")
@@ -411,7 +453,7 @@ def test_trajectory_feed_forward_and_timing(rig: Rig) -> None:
     before = position_node.tracker.revision
     rig.trajectory.publish(trajectory_msg(start, points))
     rig.spin_until(lambda: all(n.tracker.revision > before for n in rig.nodes), what="trajectory accepted")
-    position = PositionController.from_airframe(AIRFRAME, position_gains())
+    position = PositionController.from_airframe(AIRFRAME, position_gains(), default_envelope(AIRFRAME))
     attitude = AttitudeController.from_airframe(AIRFRAME, attitude_gains())
     hold = PositionReference(position=np.array([0.0, 0.0, 1.0]))
     level = AttitudeReference(attitude=level_attitude(level_yaw(vehicle.attitude, NORMAL), NORMAL))

@@ -98,3 +98,30 @@ def test_pose_setpoint_round_trip_and_the_level_request() -> None:
     assert decoded.position.tolist() == [1.0, -1.7, 5.0]
     np.testing.assert_allclose(decoded.attitude, q, rtol=0, atol=1e-15)  # renormalised on the way in
     assert pose_setpoint_from_msg(pose_setpoint_to_msg([0.0, 0.0, 1.0], None)).attitude is None  # level, current yaw
+
+
+@pytest.mark.parametrize("airframe,bad,reason", [
+    (FIXED, -900.0, r"rotor 2: -900 rad/s is outside the airframe's command range \[0, 900\] rad/s"),
+    (FIXED, 1e6, r"rotor 2: 1e\+06 rad/s is outside the airframe's command range \[0, 900\] rad/s"),
+    (FIXED, 900.001, r"rotor 2: 900\.001 rad/s is outside"),
+    (VARIABLE, 0.6, r"rotor 2: 0\.6 rad is outside the airframe's command range \[-0\.5, 0\.5\] rad"),
+], ids=["negative", "1e6", "just_above", "pitch"])
+def test_rotor_command_outside_the_command_range_is_refused(airframe, bad: float, reason: str) -> None:
+    values = np.clip(np.full(airframe.rotor_count, 0.3), airframe.command_min, airframe.command_max)
+    values[1] = bad
+    command = rotor_command_to_msg(7, "base_link", COMMAND_MODES[airframe.rotor_kind], values)
+    with pytest.raises(InvalidMessage, match=reason):
+        rotor_command_from_msg(command, airframe)
+
+
+def test_rotor_command_at_the_limits_with_round_off_is_accepted() -> None:
+    low, high = FIXED.command_min, FIXED.command_max
+    edge = np.where(np.arange(FIXED.rotor_count) % 2 == 0, low - 1e-7, high * (1.0 + 5e-10))  # within 1e-9 of 900
+    command = rotor_command_to_msg(7, "base_link", COMMAND_MODES["fixed_pitch"], edge)
+    assert rotor_command_from_msg(command, FIXED)[1].tolist() == edge.tolist()  # passed on as sent, not clipped
+    command.values[0] = -1e-6  # 0 has no size to be relative to: 1e-9 of the range's larger limit (900) is the slack
+    with pytest.raises(InvalidMessage, match="rotor 1: -1e-06 rad/s"):
+        rotor_command_from_msg(command, FIXED)
+    command.values = [-5.0, 1000.0, 1.0, 1.0, 1.0, 1.0]
+    with pytest.raises(InvalidMessage, match=r"rotor 1: -5 rad/s .*; rotor 2: 1000 rad/s"):  # every rotor named
+        rotor_command_from_msg(command, FIXED)

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import pytest
-
 from hexrotor_control.safety.config import FailsafeConfig, failsafe_config_from_params
 from hexrotor_control.safety.state_machine import (
     DESCENT,

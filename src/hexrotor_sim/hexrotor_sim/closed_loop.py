@@ -14,6 +14,7 @@ from typing import Callable
 import numpy as np
 from hexrotor_control.allocation.allocator import Allocator
 from hexrotor_control.allocation.demand import body_wrench_demand, up_direction
+from hexrotor_control.control.envelope import FlightEnvelope
 from hexrotor_control.control.laws import (
     AttitudeController,
     AttitudeGains,
@@ -48,6 +49,7 @@ class LoopSettings:
     slew_limits: SlewLimits = field(default_factory=SlewLimits)
     position_gains: PositionGains = field(default_factory=PositionGains)
     attitude_gains: AttitudeGains = field(default_factory=AttitudeGains)
+    envelope: FlightEnvelope | None = None  # None: eq. 53 unlimited; else the position law's limits
 
 
 @dataclass
@@ -74,7 +76,8 @@ class ControlChain:
 
     def __init__(self, airframe: Airframe, settings: LoopSettings) -> None:
         self.settings = settings
-        self.position_controller = PositionController.from_airframe(airframe, settings.position_gains)
+        self.position_controller = PositionController.from_airframe(airframe, settings.position_gains,
+                                                                    settings.envelope)
         self.attitude_controller = AttitudeController.from_airframe(airframe, settings.attitude_gains)
         self.allocator = Allocator(airframe)
         self.slew = AttitudeSlew(settings.slew_limits) if settings.attitude_reference == "slew" else None

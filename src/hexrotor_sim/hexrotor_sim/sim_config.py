@@ -8,12 +8,12 @@ no drag, wind, sensor noise, ground or failures.
 
 Keys (SI units; defaults in :func:`default_simulation_params`):
 
-``simulation.dt``                      s, RK4 step (default 0.001 = 1 kHz)
+``simulation.dt``                      s, RK4 step (default 0.001 = 1 kHz; at most 0.01)
 ``simulation.ground.enabled``          bool, ground plane on (default true)
 ``simulation.ground.height``           m, ENU z of the ground plane (default 0)
 ``simulation.drag``                    N/(m/s), linear drag on velocity relative to the air
-``simulation.wind``                    [3] m/s, constant wind, ENU
-``simulation.gust.std``                [3] m/s, stationary std dev of the gust per ENU axis
+``simulation.wind``                    [3] m/s, constant wind, ENU (at most 50 m/s)
+``simulation.gust.std``                [3] m/s, stationary std dev of the gust per ENU axis (at most 20)
 ``simulation.gust.time_constant``      s, correlation time of the gust (Ornstein-Uhlenbeck)
 ``simulation.gust.seed``               int, gust random seed
 ``simulation.noise.position``          m, odometry position noise std dev (per axis)
@@ -36,16 +36,16 @@ How the simulator node runs (no ``simulation.`` prefix; :class:`RunConfig`,
 
 ``mode``              ``realtime`` (a wall timer paces the physics) or ``lockstep`` (one control
                       period per answering ``rotor_cmd``); default ``realtime``
-``control_rate``      Hz, odometry publish rate = one control period (default 200); the period
+``control_rate``      Hz, odometry publish rate = one control period (default 200, at most 2000); the period
                       is rounded to whole nanoseconds so that stamps are exact
 ``publish_clock``     bool, publish ``/clock`` (sim time) (default false)
 ``lockstep_timeout``  s wall, lockstep: after this long without an answer the sample is republished
-                      and the wait reported (default 1.0)
+                      and the wait reported (default 1.0, at most 60)
 ``lockstep_advance_on_timeout``  bool, lockstep: advance with the latest command after a timeout
                       instead of waiting on (default false: runs stay deterministic)
 ``start_hovering``    bool, start with the rotors at the level-hover commands of the initial
                       attitude (:func:`hover_start_state`) (default false)
-``duration``          s sim time after which the node exits 0; 0 = run forever (default 0)
+``duration``          s sim time after which the node exits 0; 0 = run forever (default 0, at most 1e6)
 """
 from __future__ import annotations
 
@@ -63,6 +63,14 @@ if TYPE_CHECKING:  # no import cost (and no allocation/quadprog dependency) for 
 
 PREFIX = "simulation."
 Vector3 = tuple[float, float, float]
+
+# Upper bounds (a value above one is refused, naming the key)
+MAX_DT = 0.01  # s: a tenth of the shipped airframes' 0.1 s motor lag; a longer step blurs it
+MAX_WIND_SPEED = 50.0  # m/s: above a hurricane's mean wind (33 m/s)
+MAX_GUST_STD = 20.0  # m/s per axis
+MAX_CONTROL_RATE = 2000.0  # Hz: ten times the default (a 0.5 ms control period)
+MAX_LOCKSTEP_TIMEOUT = 60.0  # s wall
+MAX_DURATION = 1e6  # s sim time (~11.6 days)
 
 
 @dataclass(frozen=True)
@@ -126,14 +134,18 @@ class SimulationConfig:
     initial_yaw: float = 0.0  # rad, about world up, from the level attitude
 
     def __post_init__(self) -> None:
-        _check_positive("dt", self.dt)
+        number(PREFIX + "dt", self.dt, minimum=0.0, exclusive=True, maximum=MAX_DT, unit="s")
         _check_finite("ground.height", self.ground.height)
         _check_nonnegative("drag", self.drag)
         for key in ("wind", "external_force", "external_torque", "initial_position"):
             for value in getattr(self, key):
                 _check_finite(key, value)
+        wind_speed = float(np.linalg.norm(self.wind))
+        if wind_speed > MAX_WIND_SPEED:
+            raise ValueError(f"{PREFIX}wind: its speed must be at most {MAX_WIND_SPEED:g} m/s; got {wind_speed:g} m/s "
+                             f"({list(self.wind)})")
         for value in self.gust.std:
-            _check_nonnegative("gust.std", value)
+            number(PREFIX + "gust.std", value, minimum=0.0, maximum=MAX_GUST_STD, unit="m/s")
         _check_positive("gust.time_constant", self.gust.time_constant)
         for key in ("position", "velocity", "attitude", "rate"):
             _check_nonnegative(f"noise.{key}", getattr(self.noise, key))
@@ -274,13 +286,13 @@ class RunConfig:
         """The one check of every run key (from parameters or built directly); values normalised to their types."""
         checked = {
             "mode": choice("mode", self.mode, RUN_MODES),
-            "control_rate": number("control_rate", self.control_rate, minimum=0.0, exclusive=True, maximum=1e9,
-                                   unit="Hz"),
+            "control_rate": number("control_rate", self.control_rate, minimum=0.0, exclusive=True,
+                                   maximum=MAX_CONTROL_RATE, unit="Hz"),
             "publish_clock": boolean("publish_clock", self.publish_clock),
             "lockstep_timeout": number("lockstep_timeout", self.lockstep_timeout, minimum=0.0, exclusive=True,
-                                       unit="s"),
+                                       maximum=MAX_LOCKSTEP_TIMEOUT, unit="s"),
             "start_hovering": boolean("start_hovering", self.start_hovering),
-            "duration": number("duration", self.duration, minimum=0.0, unit="s (0 = forever)"),
+            "duration": number("duration", self.duration, minimum=0.0, maximum=MAX_DURATION, unit="s (0 = forever)"),
             "start_subscribers": integer("start_subscribers", self.start_subscribers, minimum=0),
             "lockstep_advance_on_timeout": boolean("lockstep_advance_on_timeout", self.lockstep_advance_on_timeout),
         }

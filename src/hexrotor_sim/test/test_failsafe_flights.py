@@ -12,7 +12,6 @@ from hexrotor_control.model.airframe import load_airframe
 from hexrotor_control.model.geometry import level_attitude
 from hexrotor_control.model.params import airframe_path, default_airframe_path
 from hexrotor_control.safety.config import FailsafeConfig
-
 from hexrotor_sim.closed_loop import Setpoint
 from hexrotor_sim.command_loss import CommandLossConfig, CommandLossFailsafe
 from hexrotor_sim.dynamics import Simulator

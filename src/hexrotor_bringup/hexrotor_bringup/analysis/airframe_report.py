@@ -7,6 +7,7 @@ from typing import Any, Callable
 import numpy as np
 from hexrotor_control.allocation.allocator import AllocationResult, Allocator
 from hexrotor_control.allocation.demand import hover_allocation
+from hexrotor_control.allocation.hover_attitudes import DEFAULT_MARGIN, HoverEnvelope
 from hexrotor_control.model.airframe import Airframe
 from hexrotor_control.model.effectiveness import effectiveness_matrix, reaction_matrix
 from hexrotor_control.model.geometry import (
@@ -21,6 +22,7 @@ from hexrotor_control.model.geometry import (
 
 from hexrotor_bringup.analysis.attainable import HOVER_SAMPLES, HOVER_SEED, hover_feasible_fraction, max_force_world
 
+TILT_DIRECTIONS = 36  # tilt directions about the reference-plane normal for the "can carry" line
 WORLD_DIRECTIONS = {
     "up": (0.0, 0.0, 1.0), "down": (0.0, 0.0, -1.0),
     "east": (1.0, 0.0, 0.0), "north": (0.0, 1.0, 0.0), "west": (-1.0, 0.0, 0.0), "south": (0.0, -1.0, 0.0),
@@ -98,11 +100,24 @@ def airframe_report(airframe: Airframe, path: Path | None = None, *, samples: in
     if normal is not None:
         margins = max_force_world(airframe, np.array(list(WORLD_DIRECTIONS.values())))
         report["max_extra_force_at_level_hover_N"] = dict(zip(WORLD_DIRECTIONS, margins))
+        report["can_carry"] = _can_carry(airframe)
     if airframe.rotor_kind == "variable_pitch":
         report["reaction_effectiveness"] = reaction_matrix(airframe)
         report["torque_offset"] = airframe.torque_offset
         report["fixed_speed"] = airframe.fixed_speed
     return _clean(report)
+
+
+def _can_carry(airframe: Airframe) -> dict[str, Any]:
+    """The attitudes it can hover at with the attitude controller's default margin: per tilt
+    direction the largest tilt from level up to which every tilt can (min and max over the
+    directions), and whether it can upside down (reference-plane normal pointing down)."""
+    envelope = HoverEnvelope(airframe)
+    tilts = np.degrees(envelope.hoverable_tilts(DEFAULT_MARGIN, TILT_DIRECTIONS))
+    upside_down = envelope.upside_down_margin()
+    return {"margin": DEFAULT_MARGIN, "level_margin": envelope.level_margin(), "tilt_directions": TILT_DIRECTIONS,
+            "max_tilt_deg_min": tilts.min(), "max_tilt_deg_max": tilts.max(),
+            "upside_down_margin": upside_down, "upside_down": bool(upside_down >= DEFAULT_MARGIN)}
 
 
 def _alpha(axes: np.ndarray) -> float:
@@ -154,6 +169,16 @@ def format_airframe_report(report: dict[str, Any]) -> str:
     margins = report.get("max_extra_force_at_level_hover_N")
     if margins:
         lines.append("extra force at level hover (N): " + ", ".join(f"{k} {v:.1f}" for k, v in margins.items()))
+    carry = report.get("can_carry")
+    if carry:
+        margin = f"margin {carry['margin']:g} of each rotor's range, level has {carry['level_margin']:.3f}"
+        if carry["max_tilt_deg_min"] >= 180.0:
+            lines.append(f"can carry        any attitude ({margin})")
+        else:
+            lines.append(
+                f"can carry        tilts from level up to {carry['max_tilt_deg_min']:.1f} .. "
+                f"{carry['max_tilt_deg_max']:.1f} deg ({carry['tilt_directions']} directions; {margin}); upside down: "
+                + ("yes" if carry["upside_down"] else f"no (margin {carry['upside_down_margin']:.3f})"))
     return "\n".join(lines)
 
 

@@ -10,7 +10,8 @@ eq. 55-58 with w_d = 0 give theta'' = d (e/2 (theta_d - theta) - theta'), and wi
 
     theta / theta_d = (d e / 2) / (tau s^3 + s^2 + d s + d e / 2)
 
-With tau > 0 the dominant (complex) pair is reported. Numbers: docs/paper-notes.md.
+With tau > 0 the dominant (complex) pair is reported. The polynomials are those the controllers'
+gain checks use (:mod:`hexrotor_control.control.stability`). Numbers: docs/paper-notes.md.
 """
 from __future__ import annotations
 
@@ -24,6 +25,7 @@ from hexrotor_control.control.laws import (
     TABLE3_NATURAL_FREQUENCY,
     TABLE3_RATE_GAIN,
 )
+from hexrotor_control.control.stability import attitude_polynomial, translational_polynomial  # also this module's API
 
 MOTOR_TIME_CONSTANT = 0.1  # s (Sec. VIII)
 
@@ -42,27 +44,6 @@ class LoopTheory:
         """Overshoot of the dominant pair alone, exp(-pi zeta / sqrt(1 - zeta^2))."""
         z = self.damping_ratio
         return math.exp(-math.pi * z / math.sqrt(1.0 - z * z)) if z < 1.0 else 0.0
-
-
-def translational_polynomial(damping_ratio: float, natural_frequency: float, motor_time_constant: float = 0.0) -> np.ndarray:
-    """tau s^3 + s^2 + 2 xi c s + c^2 (eq. 54 for tau = 0)."""
-    c = natural_frequency
-    return _with_lag([1.0, 2.0 * damping_ratio * c, c * c], motor_time_constant)
-
-
-def attitude_polynomial(rate_gain: float, attitude_gain: float, motor_time_constant: float = 0.0) -> np.ndarray:
-    """tau s^3 + s^2 + d s + d e / 2 (eq. 56 + Fig. 11 outer loop, small angle)."""
-    return _with_lag([1.0, rate_gain, rate_gain * attitude_gain / 2.0], motor_time_constant)
-
-
-def _with_lag(second_order: list[float], tau: float) -> np.ndarray:
-    if tau < 0.0:
-        raise ValueError("motor time constant cannot be negative")
-    poly = np.asarray(second_order, dtype=float)
-    if tau == 0.0:
-        return poly
-    # s^2 (tau s + 1) + a1 s + a0
-    return np.array([tau, poly[0], poly[1], poly[2]])
 
 
 def dominant_pair(polynomial: np.ndarray) -> LoopTheory:

@@ -9,6 +9,11 @@ Position (eq. 53, with the desired *acceleration* as feed-forward, docs/paper-no
 
     f0 = m g e_z + m [ r''_d - 2 xi c (r' - r'_d) - c^2 (r - r_d) - k_i I ],  I = int (r - r_d) dt
 
+With a flight envelope (:mod:`hexrotor_control.control.envelope`) the same law is flown as the
+cascade it is — v_sp = r'_d - c/(2 xi) (r - r_d), a = r''_d - 2 xi c (r' - v_sp) - k_i I,
+f0 = m g e_z + m a — with r_d clamped into the fence, v_sp limited to the speeds and a to the
+accelerations; far from the limits it is eq. 53 (to rounding).
+
 Attitude (eq. 55, 58, 59 and Fig. 11)::
 
     q_m = q* o q_d                 (shortest: -q_m if its scalar part is negative)
@@ -23,6 +28,7 @@ from typing import Any, Union
 
 import numpy as np
 
+from hexrotor_control.control.envelope import FlightEnvelope
 from hexrotor_control.model.frames import (
     IDENTITY_XYZW,
     canonical_quaternion,
@@ -113,18 +119,29 @@ class TorqueCommand:
 class PositionController:
     """Eq. 53 in ENU with acceleration feed-forward; closes to eq. 54 on m r'' = f0 + m g."""
 
-    def __init__(self, mass: float, gravity: float, gains: PositionGains | None = None) -> None:
+    def __init__(self, mass: float, gravity: float, gains: PositionGains | None = None,
+                 envelope: FlightEnvelope | None = None) -> None:
         if not (mass > 0.0 and math.isfinite(mass)):
             raise ValueError(f"mass must be positive, got {mass}")
         self.mass = float(mass)
         self.gravity = float(gravity)
         self.gains = gains or PositionGains()
+        self.envelope = envelope  # None: eq. 53 as it is; else the limited cascade (module text)
+        self.check_gains(self.gains, envelope)
         self._integral = np.zeros(3)  # int (r - r_d) dt, m s
         self._last_t: float | None = None
 
     @classmethod
-    def from_airframe(cls, airframe: Any, gains: PositionGains | None = None) -> "PositionController":
-        return cls(airframe.mass, airframe.gravity, gains)
+    def from_airframe(cls, airframe: Any, gains: PositionGains | None = None,
+                      envelope: FlightEnvelope | None = None) -> "PositionController":
+        return cls(airframe.mass, airframe.gravity, gains, envelope)
+
+    @staticmethod
+    def check_gains(gains: PositionGains, envelope: FlightEnvelope | None) -> None:
+        """ValueError if the gains cannot fly the cascade: with an envelope, xi must be > 0 (c / (2 xi))."""
+        if envelope is not None and not gains.damping_ratio > 0.0:
+            raise ValueError(f"damping_ratio: must be > 0 with a flight envelope (the velocity loop gain is "
+                             f"c / (2 xi)); got {gains.damping_ratio}")
 
     @property
     def integral(self) -> np.ndarray:
@@ -148,7 +165,9 @@ class PositionController:
         self._integral = np.clip(self._integral, -bound, bound)
 
     def update(self, t: float, state: VehicleState, reference: PositionReference) -> ForceCommand:
-        """World force f0 (N, ENU)."""
+        """World force f0 (N, ENU); within the envelope if there is one (:meth:`_limited`)."""
+        if self.envelope is not None:
+            return self._limited(float(t), state, reference, self.envelope)
         g = self.gains
         error = _vec3(state.position, "state.position") - _vec3(reference.position, "reference.position")
         rate_error = _vec3(state.velocity, "state.velocity") - _vec3(reference.velocity, "reference.velocity")
@@ -159,6 +178,27 @@ class PositionController:
         force = -self.mass * gravity_enu(self.gravity) + self.mass * (
             acceleration - 2.0 * g.damping_ratio * g.natural_frequency * rate_error - g.natural_frequency**2 * error + integral_acc
         )
+        return ForceCommand(force=force, integral_force=self.mass * integral_acc)
+
+    def _limited(self, t: float, state: VehicleState, reference: PositionReference,
+                 envelope: FlightEnvelope) -> ForceCommand:
+        """Eq. 53 as the cascade it is (algebraically the same law), within ``envelope``: the
+        reference clamped into the fence, v_sp to the speeds, the acceleration to the accelerations."""
+        g = self.gains
+        self.check_gains(g, envelope)
+        position, velocity_ff, acceleration_ff, _ = envelope.fenced(
+            _vec3(reference.position, "reference.position"), _vec3(reference.velocity, "reference.velocity"),
+            _vec3(reference.acceleration, "reference.acceleration"))
+        error = _vec3(state.position, "state.position") - position
+        velocity = _vec3(state.velocity, "state.velocity")
+        self._integrate(t, error)
+        integral_acc = -g.integral_gain * self._integral
+        # eq. 53, outer loop: v_sp = r'_d - c / (2 xi) (r - r_d), limited to the speeds
+        velocity_setpoint = envelope.limit_velocity(velocity_ff - g.natural_frequency / (2.0 * g.damping_ratio) * error)
+        # eq. 53, inner loop: a = r''_d - 2 xi c (r' - v_sp) - k_i I, limited to the accelerations
+        commanded = envelope.limit_acceleration(
+            acceleration_ff - 2.0 * g.damping_ratio * g.natural_frequency * (velocity - velocity_setpoint) + integral_acc)
+        force = -self.mass * gravity_enu(self.gravity) + self.mass * commanded  # eq. 53 (ENU: -gravity = m g e_z)
         return ForceCommand(force=force, integral_force=self.mass * integral_acc)
 
 

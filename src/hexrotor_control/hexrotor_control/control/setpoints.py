@@ -7,7 +7,11 @@
   odometry if it arrives earlier). Trajectory point i applies from ``header.stamp +
   time_from_start_i`` (a zero stamp: the time of receipt, i.e. the latest odometry stamp) until
   the next point; the last point is held. Until its first point is due the previous reference
-  stays. The newest setpoint (pose or trajectory) wins.
+  stays. The newest setpoint (pose or trajectory) wins. An optional ``attitude_filter`` (injected
+  by the attitude controller node: the airframe's hoverable attitudes live in ``allocation``) is
+  applied to every attitude once it is resolved — a pose, the hold, every trajectory point — and
+  may replace it; a replaced trajectory point's body-rate and body-acceleration feed-forward are
+  zeroed (they belonged to the requested attitude). Replacements are counted and the last is kept.
 * :class:`AttitudeShaper`: ``reference.mode`` ``step`` (the raw setpoint, as in the paper) or
   ``slew`` (the setpoint flown as a feasibility-aware slew with Sec. VII feed-forward,
   :class:`~hexrotor_control.control.slew.AttitudeSlew`). Trajectory points are used as they are in
@@ -19,7 +23,7 @@ from __future__ import annotations
 
 import bisect
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -30,6 +34,8 @@ from hexrotor_control.model.geometry import level_attitude, level_yaw
 from hexrotor_control.model.state import VehicleState
 
 HOLD, POSE, TRAJECTORY = "hold", "pose", "trajectory"  # Reference.kind
+# (N, 4) requested attitudes (x, y, z, w) -> (N, 4) attitudes to fly and an (N,) bool "replaced"
+AttitudeFilter = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 
 # ---------------------------------------------------------------- setpoints (no rclpy)
@@ -42,12 +48,27 @@ class Reference:
     attitude: AttitudeReference
 
 
+@dataclass(frozen=True)
+class AttitudeReplacement:
+    """The attitudes an :data:`AttitudeFilter` replaced in one setpoint."""
+
+    kind: str  # HOLD, POSE or TRAJECTORY
+    indices: np.ndarray  # (k,) which of the setpoint's attitudes (trajectory point numbers, 0-based)
+    requested: np.ndarray  # (k, 4)
+    flown: np.ndarray  # (k, 4) what replaced them
+    total: int  # attitudes checked (the resolved ones of the setpoint)
+
+
 class SetpointTracker:
     """The latest setpoint as references at odometry stamps (integer ns). See the module text."""
 
-    def __init__(self, normal: np.ndarray | None = None) -> None:
+    def __init__(self, normal: np.ndarray | None = None, attitude_filter: AttitudeFilter | None = None) -> None:
         self._normal = normal  # reference plane normal (body axes); None: (1,1,1)/sqrt 3
+        self.attitude_filter = attitude_filter  # applies to setpoints resolved after it is set
+        self.replacements = 0  # attitudes the filter replaced so far
+        self.last_replacement: AttitudeReplacement | None = None
         self._state: VehicleState | None = None
+        self._level: tuple[VehicleState, np.ndarray] | None = None  # level_here() of that state
         self._last_ns: int | None = None
         self._setpoint: Reference | None = None  # hold or pose
         self._times: list[int] = []  # trajectory point times, ns (empty: no trajectory)
@@ -65,9 +86,11 @@ class SetpointTracker:
         return self._last_ns
 
     def level_here(self) -> np.ndarray:
-        """Level attitude at the yaw of the latest odometry."""
+        """Level attitude at the yaw of the latest odometry (computed once per odometry sample)."""
         assert self._state is not None
-        return level_attitude(level_yaw(self._state.attitude, self._normal), self._normal)
+        if self._level is None or self._level[0] is not self._state:
+            self._level = (self._state, level_attitude(level_yaw(self._state.attitude, self._normal), self._normal))
+        return self._level[1].copy()
 
     def _attitude(self, q: np.ndarray | None) -> np.ndarray | None:
         if q is not None:
@@ -77,6 +100,26 @@ class SetpointTracker:
             return None
         return self.level_here()
 
+    def _filtered(self, kind: str, attitudes: np.ndarray,
+                  numbers: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(N, 4) resolved attitudes (``numbers``: their trajectory point numbers) -> what to fly and
+        which were replaced (counted, recorded)."""
+        attitudes = np.asarray(attitudes, dtype=float).reshape(-1, 4)
+        if self.attitude_filter is None or len(attitudes) == 0:
+            return attitudes, np.zeros(len(attitudes), dtype=bool)
+        flown, replaced = self.attitude_filter(attitudes)
+        flown, replaced = np.asarray(flown, dtype=float).reshape(-1, 4), np.asarray(replaced, dtype=bool).reshape(-1)
+        if replaced.any():
+            indices = np.flatnonzero(replaced)
+            self.replacements += int(indices.size)
+            self.last_replacement = AttitudeReplacement(
+                kind, indices if numbers is None else np.asarray(numbers, dtype=int)[indices],
+                attitudes[indices], flown[indices], len(attitudes) if numbers is None else len(numbers))
+        return flown, replaced
+
+    def _filtered_one(self, kind: str, q: np.ndarray) -> np.ndarray:
+        return self._filtered(kind, q)[0][0]
+
     def odometry(self, stamp_ns: int, state: VehicleState) -> None:
         first = self._state is None
         self._state, self._last_ns = state, int(stamp_ns)
@@ -84,15 +127,19 @@ class SetpointTracker:
             return
         if self._setpoint is None:
             self._setpoint = Reference(HOLD, PositionReference(position=np.array(state.position, dtype=float)),
-                                       AttitudeReference(attitude=self.level_here()))
+                                       AttitudeReference(attitude=self._filtered_one(HOLD, self.level_here())))
         if self._unresolved:  # zero quaternions that arrived before any odometry
-            self._setpoint = _with_attitude(self._setpoint, self.level_here())
-            self._points = [_with_attitude(p, self.level_here()) for p in self._points]
+            self._setpoint = _with_attitude(self._setpoint, self._filtered_one(self._setpoint.kind, self.level_here()))
+            if any(p.attitude is _UNRESOLVED for p in self._points):
+                level = self._filtered_one(TRAJECTORY, self.level_here())
+                self._points = [_with_attitude(p, level) for p in self._points]
             self._unresolved = False
 
     def set_pose(self, position: np.ndarray, attitude: np.ndarray | None) -> None:
         """A pose setpoint (attitude None = level, current yaw); replaces any trajectory."""
         q = self._attitude(attitude)
+        if q is not None:
+            q = self._filtered_one(POSE, q)
         self._setpoint = Reference(POSE, PositionReference(position=np.array(position, dtype=float)),
                                    AttitudeReference(attitude=q) if q is not None else _UNRESOLVED)
         self._times, self._points = [], []
@@ -109,16 +156,22 @@ class SetpointTracker:
         if self._last_ns is not None:  # until the new one is due, the reference in force now stays
             self._setpoint = self.sample(self._last_ns)
         self._times = [start + int(p.time_from_start_ns) for p in points]
-        self._points = []
-        for p in points:
-            q = self._attitude(p.attitude)
-            self._points.append(Reference(
-                TRAJECTORY,
-                PositionReference(position=np.array(p.position, float), velocity=np.array(p.velocity, float),
-                                  acceleration=np.array(p.acceleration, float)),
-                AttitudeReference(attitude=q, angular_velocity=np.array(p.body_rate, float),
-                                  angular_acceleration=np.array(p.body_acceleration, float))
-                if q is not None else _UNRESOLVED))
+        attitudes = [self._attitude(p.attitude) for p in points]
+        resolved = [i for i, q in enumerate(attitudes) if q is not None]
+        flown, replaced = self._filtered(TRAJECTORY, np.array([attitudes[i] for i in resolved]).reshape(-1, 4),
+                                         resolved)
+        attitude_references = [_UNRESOLVED] * len(points)
+        for i, q, was_replaced in zip(resolved, flown, replaced):
+            attitude_references[i] = (
+                AttitudeReference(attitude=q) if was_replaced  # the feed-forward was for the requested attitude
+                else AttitudeReference(attitude=q, angular_velocity=np.array(points[i].body_rate, float),
+                                       angular_acceleration=np.array(points[i].body_acceleration, float)))
+        self._points = [
+            Reference(TRAJECTORY,
+                      PositionReference(position=np.array(p.position, float), velocity=np.array(p.velocity, float),
+                                        acceleration=np.array(p.acceleration, float)),
+                      attitude_reference)
+            for p, attitude_reference in zip(points, attitude_references)]
         self.revision += 1
 
     def sample(self, stamp_ns: int) -> Reference | None:

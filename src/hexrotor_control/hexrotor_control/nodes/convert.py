@@ -206,7 +206,8 @@ def rotor_command_to_msg(ns: int, frame: str, mode: int, values: np.ndarray) -> 
 
 
 def rotor_command_from_msg(msg: RotorCommand, airframe: Airframe) -> tuple[int, np.ndarray]:
-    """(stamp_ns, commands) of a rotor_cmd for ``airframe``; :class:`InvalidMessage` says why not."""
+    """(stamp_ns, commands) of a rotor_cmd for ``airframe``; :class:`InvalidMessage` says why not
+    (wrong mode or length, NaN/Inf, a value outside ``command_min``..``command_max``)."""
     expected_mode = COMMAND_MODES[airframe.rotor_kind]
     if msg.mode != expected_mode:
         raise InvalidMessage(f"mode {msg.mode}, but the {airframe.rotor_kind} airframe takes mode {expected_mode}")
@@ -215,12 +216,20 @@ def rotor_command_from_msg(msg: RotorCommand, airframe: Airframe) -> tuple[int, 
         raise InvalidMessage(f"{values.size} values, but the airframe has {airframe.rotor_count} rotors")
     if not np.all(np.isfinite(values)):
         raise InvalidMessage("values contain NaN or Inf")
+    # outside the command range (1e-9 of the limits' size allowed for round-off): refused, never clipped
+    low, high = airframe.command_min, airframe.command_max
+    slack = 1e-9 * np.maximum(np.abs(low), np.abs(high))
+    outside = np.flatnonzero((values < low - slack) | (values > high + slack))
+    if outside.size:
+        unit = "rad" if airframe.rotor_kind == "variable_pitch" else "rad/s"
+        raise InvalidMessage("; ".join(f"rotor {i + 1}: {values[i]:.6g} {unit} is outside the airframe's command "
+                                       f"range [{low[i]:g}, {high[i]:g}] {unit}" for i in outside))
     return stamp_ns(msg.header.stamp), values
 
 
 def allocation_status_to_msg(header, demanded: np.ndarray, achieved: np.ndarray, saturated: np.ndarray,
                              feasible: bool, failsafe: bool, method: str, reason: str,
-                             solve_time: float) -> AllocationStatus:
+                             solve_time: float, state: str = "nominal") -> AllocationStatus:
     """allocation/status: demanded vs achieved body wrench [f, t], per-rotor saturation, outcome."""
     msg = AllocationStatus()
     msg.header = header
@@ -234,6 +243,7 @@ def allocation_status_to_msg(header, demanded: np.ndarray, achieved: np.ndarray,
     msg.method = method
     msg.reason = reason
     msg.solve_time = float(solve_time)
+    msg.state = state
     return msg
 
 

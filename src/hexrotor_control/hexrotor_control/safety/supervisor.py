@@ -39,15 +39,7 @@ from hexrotor_control.safety.config import FailsafeConfig
 from hexrotor_control.safety.descent import DescentPlan, plan_descent
 from hexrotor_control.safety.fallback import FallbackCommand, FallbackController
 from hexrotor_control.safety.rotor_monitor import RotorMonitor
-from hexrotor_control.safety.state_machine import (
-    DESCENT,
-    HOLD,
-    LAND,
-    LANDED,
-    NOMINAL,
-    FailsafeStateMachine,
-    Transition,
-)
+from hexrotor_control.safety.state_machine import DESCENT, HOLD, LAND, LANDED, NOMINAL, FailsafeStateMachine, Transition
 
 WRENCH_STREAMS = ("force_cmd", "torque_cmd")
 
