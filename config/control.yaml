@@ -18,7 +18,7 @@ attitude_controller:
       max_acceleration: 0.5                # rad/s^2
     reference:
       mode: slew                           # step (raw setpoint, the paper) | slew (the slew above, Sec. VII feed-forward)
-    attitude_margin: 0.1                   # 0 <= m < 0.5: a setpoint attitude whose hover commands come closer than this
+    attitude_margin: 0.05                  # 0 <= m < 0.5: a setpoint attitude whose hover commands come closer than this
                                            # share of a rotor's range (in v^2, or pitch) to a limit is replaced by the
                                            # nearest one that keeps it (allocation/hover_attitudes.py), with a warning
     odom_timeout: 0.5                      # s: no odometry arrival for this long -> no output

@@ -21,11 +21,11 @@ import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import PoseStamped, WrenchStamped
+from geometry_msgs.msg import PoseStamped, Transform, Twist, WrenchStamped
 from hexrotor_bringup.node_set import NODES, params_files, ros_arguments
 from hexrotor_control.model.airframe import load_airframe
 from hexrotor_control.model.geometry import level_attitude
-from hexrotor_control.model.params import default_airframe_path
+from hexrotor_control.model.params import config_dir, default_airframe_path, read_params_file
 from hexrotor_control.nodes.common import RECORDED_STREAM_QOS, SETPOINT_QOS, STATUS_QOS, STREAM_QOS
 from hexrotor_control.nodes.convert import odom_from_msg, pose_setpoint_to_msg, stamp_ns
 from nav_msgs.msg import Odometry
@@ -33,14 +33,16 @@ from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rclpy.experimental import EventsExecutor
+from rclpy.serialization import serialize_message
 from scipy.spatial.transform import Rotation
-from trajectory_msgs.msg import MultiDOFJointTrajectory
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from conftest import wait_for
+from conftest import ROOT, wait_for
 from hexrotor_msgs.msg import AllocationStatus, RotorCommand
 
 pytestmark = pytest.mark.system
 
+PEERS = ROOT / "test" / "peers"
 AIRFRAME = load_airframe(default_airframe_path())
 LEVEL = level_attitude(0.0, AIRFRAME)
 HOVER = np.array([0.0, 0.0, 2.0])
@@ -413,5 +415,78 @@ def test_out_of_range_rotor_commands_are_refused_and_counted_by_the_simulator(fl
 
     f.spin_until(counted, 20.0, "two rejected commands in simulator/status")
     f.spin_for(1.0)
+    figures = hold_figures(f, since)
+    assert figures["altitude_error"] < 0.01 and figures["horizontal_error"] < 0.01, figures
+
+
+# ------------------------------------------------------------------------- the envelope and bounded work
+ENVELOPE = read_params_file(config_dir() / "envelope.yaml", "position_controller")
+
+
+def test_a_setpoint_1000_m_away_is_clamped_to_the_fence_and_flown_at_the_configured_speed(flight, processes) -> None:
+    f = flight()
+    limit = ENVELOPE["envelope.max_speed.horizontal"]
+    since = time.monotonic()
+    f.pose_pub.publish(pose_setpoint_to_msg(np.array([1000.0, 0.0, 2.0]), None))
+    f.spin_for(8.0)
+    speeds = [float(np.linalg.norm(v[:2])) for t, _, v in f.record.odometry if t >= since]
+    report("setpoint 1000 m away", {"peak_horizontal_speed": max(speeds), "limit": limit})
+    assert max(speeds) <= limit * (1.0 + 1e-3), max(speeds)  # the velocity loop does not overshoot
+    assert max(speeds) > 0.95 * limit and never_failsafe(f, since)
+    position_log = next(n for n, _, _ in processes.procs if n.startswith("position_controller"))
+    assert "outside the fence" in processes.log(position_log) or "clamped" in processes.log(position_log)
+
+
+def test_a_setpoint_of_1e300_is_clamped_and_everything_stays_finite(flight) -> None:
+    f = flight()
+    since = time.monotonic()
+    f.pose_pub.publish(pose_setpoint_to_msg(np.array([1e300, -1e300, 1e300]), None))
+    f.spin_for(4.0)
+    statuses = [s for t, s in f.record.statuses if t >= since]
+    assert statuses and never_failsafe(f, since)
+    for s in statuses:
+        w = s.demanded
+        assert all(math.isfinite(v) for v in (w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z))
+    velocities = [v for t, _, v in f.record.odometry if t >= since]
+    assert max(float(np.linalg.norm(v[:2])) for v in velocities) <= ENVELOPE["envelope.max_speed.horizontal"] * 1.001
+    assert max(float(v[2]) for v in velocities) <= ENVELOPE["envelope.max_speed.vertical_up"] * 1.001
+
+
+def rotor_cmd_gaps(f: Flight, since: float) -> tuple[float, float]:
+    times = [t for t in f.record.rotor_cmd_times if t >= since]
+    return len(times) / (times[-1] - times[0]), float(np.max(np.diff(times)))
+
+
+def test_a_100k_point_trajectory_is_refused_unread_and_the_control_path_keeps_its_rate(flight, processes) -> None:
+    f = flight()
+    msg = MultiDOFJointTrajectory()
+    msg.header.frame_id = "odom"
+    msg.joint_names = ["base_link"]
+    point = MultiDOFJointTrajectoryPoint()
+    point.transforms, point.velocities, point.accelerations = [Transform()], [Twist()], [Twist()]
+    msg.points = [point] * 100_000
+    data = serialize_message(msg)  # 18 MB
+    since = time.monotonic()
+    f.trajectory_pub.publish(data)
+    f.spin_for(3.0)
+    rate, gap = rotor_cmd_gaps(f, since)
+    report("100k-point trajectory", {"rotor_cmd_rate": rate, "largest_gap": gap})
+    assert never_failsafe(f, since) and rate > 150.0 and gap < 0.1, (rate, gap)
+    for name in ("position_controller", "attitude_controller"):
+        log = processes.log(next(n for n, _, _ in processes.procs if n.startswith(name)))
+        assert "refused unread" in log, log[-2000:]
+    figures = hold_figures(f, since)
+    assert figures["altitude_error"] < 0.01 and figures["horizontal_error"] < 0.01, figures
+
+
+def test_setpoints_at_2_khz_do_not_starve_the_control_path(flight, processes) -> None:
+    f = flight()
+    flood = processes.python("flood", str(PEERS / "setpoint_flood.py"), f.namespace, "2000", "4", "0.0", "0.0", "2.0")
+    since = time.monotonic()
+    f.spin_until(lambda: flood.poll() is not None, 30.0, "the 2 kHz flood to end")
+    assert flood.returncode == 0, processes.log("flood")
+    rate, gap = rotor_cmd_gaps(f, since + 0.5)
+    report("2 kHz setpoints", {"rotor_cmd_rate": rate, "largest_gap": gap})
+    assert never_failsafe(f, since) and rate > 150.0 and gap < 0.1, (rate, gap)
     figures = hold_figures(f, since)
     assert figures["altitude_error"] < 0.01 and figures["horizontal_error"] < 0.01, figures

@@ -53,16 +53,16 @@ def test_airframe_info_json_for_the_default_airframe(capsys: pytest.CaptureFixtu
 
 def test_airframe_info_reports_what_the_airframe_can_carry(capsys: pytest.CaptureFixture[str]) -> None:
     carry = run_json(capsys, "airframe", "info", "--samples", "100")["can_carry"]
-    assert carry["margin"] == 0.1 and carry["tilt_directions"] == 36
-    # the octant's faces are 35.3 deg from level, less the margin; its pair axes 54.7 deg
-    assert carry["max_tilt_deg_min"] == pytest.approx(25.77, abs=0.05)
-    assert carry["max_tilt_deg_max"] == pytest.approx(41.25, abs=0.05)
+    assert carry["margin"] == 0.05 and carry["tilt_directions"] == 36
+    # the octant's faces are 35.3 deg from level, less the margin (4.7 deg); its pair axes 54.7 deg
+    assert carry["max_tilt_deg_min"] == pytest.approx(30.53, abs=0.05)
+    assert carry["max_tilt_deg_max"] == pytest.approx(48.0, abs=0.1)
     assert carry["upside_down"] is False and carry["upside_down_margin"] == pytest.approx(-0.350, abs=1e-3)
     code, out, _ = run(capsys, "airframe", "info", "--samples", "100")
-    assert code == 0 and "can carry        tilts from level up to 25.8 .. 41.2 deg" in out
+    assert code == 0 and "can carry        tilts from level up to 30.5 .. 48.0 deg" in out
     assert "upside down: no (margin -0.350)" in out
     code, out, _ = run(capsys, "airframe", "info", "--airframe", "paper_hexrotor_variable_pitch", "--samples", "100")
-    assert code == 0 and "can carry        any attitude (margin 0.1 of each rotor's range, level has 0.278)" in out
+    assert code == 0 and "can carry        any attitude (margin 0.05 of each rotor's range, level has 0.278)" in out
 
 
 def test_airframe_info_variable_pitch_has_the_reaction_part(capsys: pytest.CaptureFixture[str]) -> None:

@@ -184,7 +184,7 @@ def test_nearest_is_the_smallest_rotation_to_a_hoverable_attitude(airframe) -> N
     oracle = np.arccos(np.clip(np.max(body_up(attitudes[replaced]) @ hoverable.T, axis=1), -1.0, 1.0))
     moved = angle_between(attitudes[replaced], nearest[replaced])
     assert np.all(moved <= oracle + np.radians(0.05))
-    assert np.all(moved >= oracle - np.radians(0.3))  # the oracle's own resolution
+    assert np.all(moved >= oracle - np.radians(0.4))  # the oracle's own resolution (0.3 deg spacing)
     np.testing.assert_array_equal(nearest[~replaced], attitudes[~replaced])
     assert np.all(envelope.margins(nearest) >= DEFAULT_MARGIN - MARGIN_TOL)
 
@@ -379,7 +379,7 @@ def test_attitude_controller_replaces_an_infeasible_pose_with_a_warning_naming_b
 
     node_rig.spin_until(lambda: warning() is not None, what="the warning")
     text = warning().msg
-    assert "180.0 deg from level" in text and "41.2 deg from level" in text and "attitude_margin 0.1" in text
+    assert "180.0 deg from level" in text and "48.0 deg from level" in text and "attitude_margin 0.05" in text
     assert text.count("(") >= 4 and "replaced by" in text  # both quaternions, with their angles
 
 

@@ -43,6 +43,7 @@ class SupervisedTrace:
     time: list[float] = field(default_factory=list)
     position: list[np.ndarray] = field(default_factory=list)
     velocity: list[np.ndarray] = field(default_factory=list)
+    body_rate: list[np.ndarray] = field(default_factory=list)
     state: list[str] = field(default_factory=list)
     on_ground: list[bool] = field(default_factory=list)
     outputs: list[tuple[float, Output]] = field(default_factory=list)  # (time published, output)
@@ -51,7 +52,8 @@ class SupervisedTrace:
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {"time": np.asarray(self.time), "position": np.asarray(self.position),
-                "velocity": np.asarray(self.velocity), "on_ground": np.asarray(self.on_ground)}
+                "velocity": np.asarray(self.velocity), "body_rate": np.asarray(self.body_rate),
+                "on_ground": np.asarray(self.on_ground)}
 
 
 def fly_supervised(airframe: Airframe, setpoint: Setpoint, duration: float, faults: Faults = Faults(),
@@ -113,6 +115,7 @@ def fly_supervised(airframe: Airframe, setpoint: Setpoint, duration: float, faul
         trace.time.append(t)
         trace.position.append(measured.position.copy())
         trace.velocity.append(measured.velocity.copy())
+        trace.body_rate.append(measured.body_rate.copy())
         trace.state.append(supervisor.state)
         trace.on_ground.append(simulator.on_ground)
         if k < steps:

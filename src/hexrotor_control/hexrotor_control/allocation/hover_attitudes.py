@@ -44,11 +44,11 @@ from hexrotor_control.model.airframe import Airframe
 from hexrotor_control.model.frames import UP_ENU
 from hexrotor_control.model.geometry import reference_plane_normal
 
-# Default manoeuvre margin, share of each rotor's range of u = v^2 (so of its thrust, k1 u): 10 % of
-# every rotor's thrust range (4 N of the paper rotor's 40.5 N) stays free in both directions at the
+# Default manoeuvre margin, share of each rotor's range of u = v^2 (so of its thrust, k1 u): 5 % of
+# every rotor's thrust range (2 N of the paper rotor's 40.5 N) stays free in both directions at the
 # held attitude, room for the attitude and position loops' corrections around hover (a step or a
 # gust asks for force and torque on top of the weight) without saturating a rotor.
-DEFAULT_MARGIN = 0.1
+DEFAULT_MARGIN = 0.05
 MARGIN_TOL = 1e-9  # share of the range: "has the margin"
 CANDIDATES = 4096  # Fibonacci-sphere candidate ups for the nearest search (~3.2 deg apart)
 SLOW_CANDIDATES = 512  # ... when every up needs its own solve (~9 deg apart)

@@ -142,12 +142,14 @@ def pose_setpoint_from_msg(msg: PoseStamped, world_frame: str = WORLD_FRAME) -> 
     position = _finite("setpoint position", np.array([msg.pose.position.x, msg.pose.position.y,
                                                       msg.pose.position.z]))
     q = _finite("setpoint orientation", quaternion(msg.pose.orientation))
-    norm = float(np.linalg.norm(q))
-    if norm == 0.0:
+    scale = float(np.max(np.abs(q)))
+    if scale == 0.0:
         return PoseSetpoint(position, None, False)
+    direction = q / scale  # scaled first: the squares of 1e200 overflow, those of 1e-200 underflow
+    norm = scale * float(np.linalg.norm(direction))
     if norm < 1e-6:
         raise InvalidMessage(f"setpoint orientation is nearly zero (norm {norm:.3g}) but not zero")
-    return PoseSetpoint(position, q / norm, abs(norm - 1.0) > _UNIT_TOLERANCE)
+    return PoseSetpoint(position, direction / np.linalg.norm(direction), abs(norm - 1.0) > _UNIT_TOLERANCE)
 
 
 @dataclass(frozen=True)
@@ -262,9 +264,24 @@ def rotor_state_to_msg(ns: int, airframe: Airframe, rotors: np.ndarray) -> Joint
     return msg
 
 
+ROTOR_STATE_SLACK = 0.1  # share of the command range a measured rotor state may lie beyond it
+
+
 def rotor_state_from_msg(msg: JointState, airframe: Airframe) -> np.ndarray:
-    """The actual rotor states of a rotor_state message (rad/s, or rad for variable pitch)."""
-    return np.array(msg.position if airframe.rotor_kind == "variable_pitch" else msg.velocity, dtype=float)
+    """The actual rotor states of a rotor_state message (rad/s, or rad for variable pitch);
+    InvalidMessage when there is not one finite value per rotor, or a value is physically
+    impossible (beyond the command range by more than ROTOR_STATE_SLACK of it)."""
+    values = np.array(msg.position if airframe.rotor_kind == "variable_pitch" else msg.velocity, dtype=float)
+    if values.size != airframe.rotor_count:
+        raise InvalidMessage(f"{values.size} values, but the airframe has {airframe.rotor_count} rotors")
+    _finite("rotor_state", values)
+    slack = ROTOR_STATE_SLACK * (airframe.command_max - airframe.command_min)
+    outside = np.flatnonzero((values < airframe.command_min - slack) | (values > airframe.command_max + slack))
+    if outside.size:
+        i = int(outside[0])
+        raise InvalidMessage(f"rotor_{i + 1} state {values[i]:.6g} is far outside the command range "
+                             f"[{airframe.command_min[i]:g}, {airframe.command_max[i]:g}]")
+    return values
 
 
 def pose_setpoint_to_msg(position: np.ndarray, attitude: np.ndarray | None, ns: int = 0) -> PoseStamped:

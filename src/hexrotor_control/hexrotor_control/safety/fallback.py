@@ -88,7 +88,10 @@ class FallbackController:
     def set_failed(self, failed: Iterable[int]) -> None:
         """Rotors (0-based) that no longer work; with any, fly about the thrust axis they leave."""
         self.failed = tuple(sorted(set(int(i) for i in failed)))
-        self.axis = thrust_axis(self.allocator.model, self.failed) if self.failed else None
+        try:
+            self.axis = thrust_axis(self.allocator.model, self.failed) if self.failed else None
+        except ValueError:  # no zero-torque force left (several rotors): best effort, torque first
+            self.axis = None
 
     def hold(self, state: VehicleState) -> None:
         """Hold where the vehicle is now, level at its heading."""

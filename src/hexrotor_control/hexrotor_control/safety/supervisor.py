@@ -242,8 +242,11 @@ class AllocationSupervisor:
         self.events.append(reason)
         self.fallback.set_failed(self.failed_rotors)
         axis = self.fallback.axis
-        self.machine.degrade(reason + (f"; flying on thrust axis {np.round(axis, 3).tolist()} (body)"
-                                       if axis is not None else ""))
+        if axis is not None:
+            flying = f"; flying on thrust axis {np.round(axis, 3).tolist()} (body)"
+        else:
+            flying = "; no zero-torque thrust axis is left: best-effort allocation (torque first), landing"
+        self.machine.degrade(reason + flying)
 
     # ------------------------------------------------------------------ outputs
     def _take_and_allocate(self, now: float) -> list[Output]:
