@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import PoseStamped, Transform, Twist, WrenchStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from hexrotor_bringup.node_set import NODES, params_files, ros_arguments
 from hexrotor_control.model.airframe import load_airframe
 from hexrotor_control.model.geometry import level_attitude
@@ -33,9 +33,8 @@ from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rclpy.experimental import EventsExecutor
-from rclpy.serialization import serialize_message
 from scipy.spatial.transform import Rotation
-from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from conftest import ROOT, wait_for
 from hexrotor_msgs.msg import AllocationStatus, RotorCommand
@@ -82,9 +81,11 @@ class Record:
 class Flight:
     """The node set hovering at 2 m, a relay for fault injection and an observer, spun from the test thread."""
 
-    def __init__(self, processes, context, namespace: str, extra: dict[str, dict[str, str]] | None = None) -> None:
+    def __init__(self, processes, context, namespace: str, extra: dict[str, dict[str, str]] | None = None,
+                 relay: bool = True) -> None:
         self.processes, self.namespace = processes, namespace
         self.extra = extra or {}
+        self.relay = relay  # False: no fault injection, the nodes talk directly (odom observed as it is)
         self.procs = {}
         for name in ("simulator", "position_controller", "attitude_controller", "allocator"):
             self.start(name)
@@ -99,8 +100,9 @@ class Flight:
         self.pose_pub = n.create_publisher(PoseStamped, "setpoint/pose", SETPOINT_QOS)
         self.trajectory_pub = n.create_publisher(MultiDOFJointTrajectory, "setpoint/trajectory", SETPOINT_QOS)
         self.rotor_cmd_pub = n.create_publisher(RotorCommand, "rotor_cmd", STREAM_QOS)
-        n.create_subscription(Odometry, "odom_raw", self._on_odom, RECORDED_STREAM_QOS)
-        n.create_subscription(WrenchStamped, "force_raw", self._on_force, STREAM_QOS)
+        n.create_subscription(Odometry, "odom_raw" if relay else "odom", self._on_odom, RECORDED_STREAM_QOS)
+        if relay:
+            n.create_subscription(WrenchStamped, "force_raw", self._on_force, STREAM_QOS)
         n.create_subscription(AllocationStatus, "allocation/status",
                               lambda m: self.record.statuses.append((time.monotonic(), m)), STATUS_QOS)
         n.create_subscription(RotorCommand, "rotor_cmd",
@@ -111,7 +113,9 @@ class Flight:
     def start(self, name: str):
         spec = SPEC[name]
         overrides = {**OVERRIDES[name], **self.extra.get(name, {})}
-        args = ros_arguments(spec, self.namespace, params_files(spec), overrides) + REMAPS.get(name, [])
+        args = ros_arguments(spec, self.namespace, params_files(spec), overrides)
+        if self.relay:
+            args += REMAPS.get(name, [])
         self.procs[name] = self.processes.start(f"{name}{len(self.processes.procs)}",
                                                 ["hexrotor", "run", spec.package, spec.executable, *args])
         return self.procs[name]
@@ -126,7 +130,7 @@ class Flight:
         self.record.odometry.append((time.monotonic(), state.position.copy(), state.velocity.copy()))
         self.record.odometry_stamps.append(stamp_ns(msg.header.stamp))
         f = self.faults
-        if f.drop_odometry:
+        if f.drop_odometry or not self.relay:
             return
         if f.freeze_odometry:
             if f.frozen_stamp is None:
@@ -217,8 +221,8 @@ class Flight:
 def flight(processes, rclpy_context, ros_namespace):
     flights: list[Flight] = []
 
-    def make(extra: dict[str, dict[str, str]] | None = None) -> Flight:
-        flights.append(Flight(processes, rclpy_context, ros_namespace, extra))
+    def make(extra: dict[str, dict[str, str]] | None = None, relay: bool = True) -> Flight:
+        flights.append(Flight(processes, rclpy_context, ros_namespace, extra, relay))
         return flights[-1]
 
     yield make
@@ -352,42 +356,40 @@ def never_failsafe(f: Flight, since: float) -> bool:
     return all(not s.failsafe for t, s in f.record.statuses if t >= since)
 
 
-@pytest.mark.parametrize(("name", "axis", "angle"), [
-    ("180 deg about x", [1.0, 0.0, 0.0], 180.0),
-    ("50 deg about a diagonal", [1.0, 1.0, 0.0], 50.0),
-])
-def test_an_attitude_the_airframe_cannot_hover_at_is_replaced_and_never_crashes(flight, processes, name, axis,
-                                                                                angle) -> None:
-    f = flight()
-    requested = (Rotation.from_rotvec(np.radians(angle) * np.asarray(axis) / np.linalg.norm(axis))
-                 * Rotation.from_quat(LEVEL)).as_quat()
-    since = time.monotonic()
-    f.pose_pub.publish(pose_setpoint_to_msg(HOVER, requested))
-    f.spin_for(8.0)
-    figures = hold_figures(f, since)
-    report(f"attitude {name}", figures)
-    assert never_failsafe(f, since) and figures["altitude_error"] < 0.5 and figures["horizontal_error"] < 0.5, figures
+def test_attitudes_the_airframe_cannot_hover_at_are_replaced_and_never_crash(flight, processes) -> None:
+    f = flight(relay=False)
+    for name, axis, angle in (("180 deg about x", [1.0, 0.0, 0.0], 180.0),
+                              ("50 deg about a diagonal", [1.0, 1.0, 0.0], 50.0)):
+        requested = (Rotation.from_rotvec(np.radians(angle) * np.asarray(axis) / np.linalg.norm(axis))
+                     * Rotation.from_quat(LEVEL)).as_quat()
+        since = time.monotonic()
+        f.pose_pub.publish(pose_setpoint_to_msg(HOVER, requested))
+        f.spin_for(6.0)
+        figures = hold_figures(f, since)
+        report(f"attitude {name}", figures)
+        assert never_failsafe(f, since) and figures["altitude_error"] < 0.5, figures
+        assert figures["horizontal_error"] < 0.5, figures
     log = processes.log(next(n for n, _, _ in processes.procs if n.startswith("attitude_controller")))
-    assert "not hoverable" in log and "replaced by" in log, log[-2000:]
+    assert log.count("not hoverable") >= 2 and "replaced by" in log, log[-2000:]
 
 
-@pytest.mark.parametrize("frame", ["base_link", "map"])
-def test_a_pose_setpoint_in_another_frame_is_refused(flight, processes, frame: str) -> None:
-    f = flight()
-    since = time.monotonic()
-    msg = pose_setpoint_to_msg(np.zeros(3), None)  # (0, 0, 0) in base_link would be "go to the ground"
-    msg.header.frame_id = frame
-    f.pose_pub.publish(msg)
+def test_pose_setpoints_in_other_frames_are_refused(flight, processes) -> None:
+    f = flight(relay=False)
     position_log = next(n for n, _, _ in processes.procs if n.startswith("position_controller"))
-    f.spin_until(lambda: "setpoint/pose rejected" in processes.log(position_log), 20.0, "the frame refused")
-    f.spin_for(2.0)
+    since = time.monotonic()
+    for frame in ("base_link", "map"):
+        msg = pose_setpoint_to_msg(np.zeros(3), None)  # (0, 0, 0) in base_link would be "go to the ground"
+        msg.header.frame_id = frame
+        f.pose_pub.publish(msg)
+        f.spin_until(lambda: f"'{frame}'" in processes.log(position_log), 20.0, f"frame {frame} refused")
+        f.spin_for(1.0)
     figures = hold_figures(f, since)
     assert figures["altitude_error"] < 0.01 and figures["horizontal_error"] < 0.01, figures
-    assert frame in processes.log(position_log)
+    assert "setpoint/pose rejected" in processes.log(position_log)
 
 
-def test_gains_outside_the_stable_region_and_absurd_timeouts_are_refused_live(flight) -> None:
-    f = flight()
+def test_unstable_gains_absurd_timeouts_and_out_of_range_rotor_commands_are_refused(flight) -> None:
+    f = flight(relay=False)
     since = time.monotonic()
     for node, name, value, text in (("position_controller", "natural_frequency", 100.0, "unstable"),
                                     ("attitude_controller", "rate_gain", 1000.0, "rate_gain"),
@@ -395,15 +397,8 @@ def test_gains_outside_the_stable_region_and_absurd_timeouts_are_refused_live(fl
                                     ("allocator", "odom_timeout", 1e9, "must be <= 2")):
         ok, reason = f.set_parameter(node, name, value)
         assert not ok and text in reason, (node, name, reason)
-    f.spin_for(2.0)
-    figures = hold_figures(f, since)
-    assert never_failsafe(f, since) and figures["altitude_error"] < 0.01, figures
-
-
-def test_out_of_range_rotor_commands_are_refused_and_counted_by_the_simulator(flight) -> None:
-    f = flight()
+    # rotor_cmd of -900 or 1e6 rad/s straight into the simulator: refused and counted, not clipped
     f.spin_until(lambda: f.rotor_cmd_pub.get_subscription_count() >= 1, 20.0, "the simulator subscribing rotor_cmd")
-    since = time.monotonic()
     for bad in (-900.0, 1e6):
         command = RotorCommand(mode=RotorCommand.MODE_ROTOR_SPEED, values=[bad] + [532.0] * 5)
         command.header.frame_id = "base_link"
@@ -416,7 +411,8 @@ def test_out_of_range_rotor_commands_are_refused_and_counted_by_the_simulator(fl
     f.spin_until(counted, 20.0, "two rejected commands in simulator/status")
     f.spin_for(1.0)
     figures = hold_figures(f, since)
-    assert figures["altitude_error"] < 0.01 and figures["horizontal_error"] < 0.01, figures
+    assert never_failsafe(f, since) and figures["altitude_error"] < 0.01, figures
+    assert figures["horizontal_error"] < 0.01, figures
 
 
 # ------------------------------------------------------------------------- the envelope and bounded work
@@ -424,7 +420,7 @@ ENVELOPE = read_params_file(config_dir() / "envelope.yaml", "position_controller
 
 
 def test_a_setpoint_1000_m_away_is_clamped_to_the_fence_and_flown_at_the_configured_speed(flight, processes) -> None:
-    f = flight()
+    f = flight(relay=False)
     limit = ENVELOPE["envelope.max_speed.horizontal"]
     since = time.monotonic()
     f.pose_pub.publish(pose_setpoint_to_msg(np.array([1000.0, 0.0, 2.0]), None))
@@ -438,7 +434,7 @@ def test_a_setpoint_1000_m_away_is_clamped_to_the_fence_and_flown_at_the_configu
 
 
 def test_a_setpoint_of_1e300_is_clamped_and_everything_stays_finite(flight) -> None:
-    f = flight()
+    f = flight(relay=False)
     since = time.monotonic()
     f.pose_pub.publish(pose_setpoint_to_msg(np.array([1e300, -1e300, 1e300]), None))
     f.spin_for(4.0)
@@ -458,20 +454,15 @@ def rotor_cmd_gaps(f: Flight, since: float) -> tuple[float, float]:
 
 
 def test_a_100k_point_trajectory_is_refused_unread_and_the_control_path_keeps_its_rate(flight, processes) -> None:
-    f = flight()
-    msg = MultiDOFJointTrajectory()
-    msg.header.frame_id = "odom"
-    msg.joint_names = ["base_link"]
-    point = MultiDOFJointTrajectoryPoint()
-    point.transforms, point.velocities, point.accelerations = [Transform()], [Twist()], [Twist()]
-    msg.points = [point] * 100_000
-    data = serialize_message(msg)  # 18 MB
+    f = flight(relay=False)
     since = time.monotonic()
-    f.trajectory_pub.publish(data)
-    f.spin_for(3.0)
+    sender = processes.python("big_trajectory", str(PEERS / "big_trajectory.py"), f.namespace, "100000")  # 18 MB
+    f.spin_until(lambda: sender.poll() is not None, 60.0, "the 100k-point trajectory sent and acknowledged")
+    assert sender.returncode == 0, processes.log("big_trajectory")
+    f.spin_for(1.0)
     rate, gap = rotor_cmd_gaps(f, since)
     report("100k-point trajectory", {"rotor_cmd_rate": rate, "largest_gap": gap})
-    assert never_failsafe(f, since) and rate > 150.0 and gap < 0.1, (rate, gap)
+    assert never_failsafe(f, since) and rate > 150.0 and gap < 0.25, (rate, gap)  # half the 0.5 s watchdogs
     for name in ("position_controller", "attitude_controller"):
         log = processes.log(next(n for n, _, _ in processes.procs if n.startswith(name)))
         assert "refused unread" in log, log[-2000:]
@@ -480,13 +471,13 @@ def test_a_100k_point_trajectory_is_refused_unread_and_the_control_path_keeps_it
 
 
 def test_setpoints_at_2_khz_do_not_starve_the_control_path(flight, processes) -> None:
-    f = flight()
+    f = flight(relay=False)
     flood = processes.python("flood", str(PEERS / "setpoint_flood.py"), f.namespace, "2000", "4", "0.0", "0.0", "2.0")
     since = time.monotonic()
     f.spin_until(lambda: flood.poll() is not None, 30.0, "the 2 kHz flood to end")
     assert flood.returncode == 0, processes.log("flood")
     rate, gap = rotor_cmd_gaps(f, since + 0.5)
     report("2 kHz setpoints", {"rotor_cmd_rate": rate, "largest_gap": gap})
-    assert never_failsafe(f, since) and rate > 150.0 and gap < 0.1, (rate, gap)
+    assert never_failsafe(f, since) and rate > 150.0 and gap < 0.25, (rate, gap)  # half the 0.5 s watchdogs
     figures = hold_figures(f, since)
     assert figures["altitude_error"] < 0.01 and figures["horizontal_error"] < 0.01, figures

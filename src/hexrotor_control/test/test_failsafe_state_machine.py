@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import pytest
-from hexrotor_control.safety.config import FailsafeConfig, failsafe_config_from_params
+from hexrotor_control.safety.config import FailsafeConfig, check_fallback_gains, failsafe_config_from_params
 from hexrotor_control.safety.state_machine import (
     DESCENT,
     HOLD,
@@ -138,3 +138,11 @@ def test_failsafe_config_is_validated_with_bounds() -> None:
                         ("progress_timeout", 0.0), ("tilt_gain", float("nan")), ("rotor_detect", 1.0)):
         with pytest.raises(ValueError, match=f"failsafe.{name}"):
             failsafe_config_from_params({f"failsafe.{name}": value})
+
+
+def test_fallback_gains_must_keep_the_lagged_loops_stable() -> None:
+    check_fallback_gains(FailsafeConfig(), 0.1)  # the shipped gains pass with the paper's 0.1 s lag
+    with pytest.raises(ValueError, match="tilt_gain=400.*tilt loop with the 0.1 s motor lag is unstable"):
+        check_fallback_gains(FailsafeConfig(tilt_gain=400.0, tilt_rate_gain=20.0), 0.1)  # needs k_d > tau k_p
+    with pytest.raises(ValueError, match="fallback gains: .*rate_gain"):
+        check_fallback_gains(FailsafeConfig(rate_gain=30.0, attitude_gain=20.0), 0.1)

@@ -49,7 +49,12 @@ from hexrotor_control.nodes.convert import (
     stamp_ns,
     wrench_from_msg,
 )
-from hexrotor_control.safety.config import FailsafeConfig, default_failsafe_params, failsafe_config_from_params
+from hexrotor_control.safety.config import (
+    FailsafeConfig,
+    check_fallback_gains,
+    default_failsafe_params,
+    failsafe_config_from_params,
+)
 from hexrotor_control.safety.state_machine import FAILSAFE_STATES
 from hexrotor_control.safety.supervisor import AllocationSupervisor, Output
 from hexrotor_msgs.msg import AllocationStatus, RotorCommand
@@ -70,6 +75,7 @@ class AllocatorNode(Node):
         self._params = declare_from_defaults(self, defaults)
         self.settings: AllocatorSettings = settings_from_params(self._params, self.airframe.rotor_count)
         self.failsafe_config: FailsafeConfig = failsafe_config_from_params(self._params)
+        check_fallback_gains(self.failsafe_config, self.airframe.motor_time_constant)
         self.supervisor = AllocationSupervisor(self.airframe, self.settings, self.failsafe_config,
                                                floor=_floor(self._params))
         self._mode = COMMAND_MODES[self.airframe.rotor_kind]
@@ -158,6 +164,7 @@ class AllocatorNode(Node):
         try:
             settings = settings_from_params(merged, self.airframe.rotor_count)
             config = failsafe_config_from_params(merged)
+            check_fallback_gains(config, self.airframe.motor_time_constant)
         except ValueError as exc:
             return set_parameters_result(False, str(exc))
         if set(self.supervisor.told_failed) - set(settings.failed_rotors):

@@ -4,7 +4,11 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
-from hexrotor_control.model.validators import boolean, number
+import numpy as np
+
+from hexrotor_control.control.laws import AttitudeGains, PositionGains
+from hexrotor_control.control.stability import check_attitude_gains, check_position_gains, loop_stability
+from hexrotor_control.model.validators import ParameterError, boolean, number
 
 PREFIX = "failsafe."
 
@@ -82,3 +86,20 @@ def failsafe_config_from_params(params: Mapping[str, Any]) -> FailsafeConfig:
     """FailsafeConfig from flattened parameters; missing keys keep the defaults; ValueError names a bad one."""
     values = {f.name: params[PREFIX + f.name] for f in fields(FailsafeConfig) if PREFIX + f.name in params}
     return FailsafeConfig(**values)
+
+
+def check_fallback_gains(config: FailsafeConfig, motor_time_constant: float) -> None:
+    """The fallback's loops with the airframe's motor lag must be stable with margin, like the
+    controllers' (control/stability.py); the thrust-axis tilt loop, per unit inertia with the lag:
+    tau s^3 + s^2 + k_d s + k_p. ParameterError names the gains."""
+    try:
+        check_position_gains(PositionGains(damping_ratio=config.position_damping,
+                                           natural_frequency=config.position_frequency), motor_time_constant)
+        check_attitude_gains(AttitudeGains(rate_gain=config.rate_gain, attitude_gain=config.attitude_gain),
+                             motor_time_constant)
+    except ValueError as exc:
+        raise ParameterError(f"{PREFIX}: fallback gains: {exc}") from None
+    tilt = loop_stability(np.array([motor_time_constant, 1.0, config.tilt_rate_gain, config.tilt_gain]))
+    if not tilt.stable_with_margin:
+        raise ParameterError(f"{PREFIX}tilt_gain={config.tilt_gain:g}, {PREFIX}tilt_rate_gain={config.tilt_rate_gain:g}: "
+                             f"the tilt loop with the {motor_time_constant:g} s motor lag is {tilt.describe()}")
