@@ -1,8 +1,9 @@
 """System test: the four nodes as separate processes (`hexrotor up`, real time), a setpoint sent
 from the command line (`hexrotor setpoint`), and the vehicle gets there and holds.
 
-The vehicle starts on the ground, as a real one does (the allocator commands the stop value
-until every input is fresh): the setpoint is a take-off to a point 2.5 m up and across."""
+The vehicle starts on the ground, as a real one does (the allocator sends nothing until every
+input is fresh, and the simulator keeps the rotors stopped until then): the setpoint is a
+take-off to a point 2.5 m up and across."""
 from __future__ import annotations
 
 import subprocess

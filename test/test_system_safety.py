@@ -433,10 +433,10 @@ def test_a_setpoint_1000_m_away_is_clamped_to_the_fence_and_flown_at_the_configu
     assert "outside the fence" in processes.log(position_log) or "clamped" in processes.log(position_log)
 
 
-def test_a_setpoint_of_1e300_is_clamped_and_everything_stays_finite(flight) -> None:
+def test_setpoints_of_1e300_and_1e308_are_clamped_and_everything_stays_finite(flight) -> None:
     f = flight(relay=False)
     since = time.monotonic()
-    f.pose_pub.publish(pose_setpoint_to_msg(np.array([1e300, -1e300, 1e300]), None))
+    f.pose_pub.publish(pose_setpoint_to_msg(np.array([1e308, -1e300, 1e308]), None))
     f.spin_for(4.0)
     statuses = [s for t, s in f.record.statuses if t >= since]
     assert statuses and never_failsafe(f, since)
