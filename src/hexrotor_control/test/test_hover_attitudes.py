@@ -296,12 +296,13 @@ def test_tracker_replaces_trajectory_points_and_drops_their_feed_forward() -> No
 
 
 # ---------------------------------------------------------------- closed loop, in process (no ROS)
-def fly(attitude: np.ndarray, duration: float = 12.0) -> dict[str, np.ndarray]:
+def fly(attitude: np.ndarray, duration: float = 12.0, margin: float | None = None) -> dict[str, np.ndarray]:
+    """In process; ``margin`` None: the setpoint flown as given (no attitude filter)."""
     from hexrotor_sim.closed_loop import LoopSettings, Setpoint, fly_in_process
     from hexrotor_sim.sim_config import hover_state
 
     hold = np.array([0.0, 0.0, 2.0])
-    settings = LoopSettings(attitude_reference="slew")  # the attitude controller's default
+    settings = LoopSettings(attitude_reference="slew", attitude_margin=margin)  # slew: the controller's default
     return fly_in_process(FIXED, [Setpoint(0.0, hold, attitude)], duration, settings,
                           initial=hover_state(FIXED, hold, LEVEL.as_quat())).arrays()
 
@@ -319,7 +320,7 @@ def test_an_infeasible_attitude_is_lost_as_given_and_held_once_replaced(name: st
     assert landed.size or drift.max() > 10.0  # crashed or ran away
 
     replaced = nearest_hoverable_attitude(FIXED, requested, DEFAULT_MARGIN)
-    trace = fly(replaced)
+    trace = fly(requested, margin=DEFAULT_MARGIN)  # the in-process chain filters as the attitude controller does
     error = trace["position"] - np.array([0.0, 0.0, 2.0])
     horizontal = np.linalg.norm(error[:, :2], axis=1)
     print(f"{name} replaced ({np.degrees(tilt_from_level(FIXED, replaced)):.1f} deg from level): altitude "

@@ -14,6 +14,7 @@ from typing import Callable
 import numpy as np
 from hexrotor_control.allocation.allocator import Allocator
 from hexrotor_control.allocation.demand import body_wrench_demand, up_direction
+from hexrotor_control.allocation.hover_attitudes import DEFAULT_MARGIN, hover_envelope
 from hexrotor_control.control.envelope import FlightEnvelope
 from hexrotor_control.control.laws import (
     AttitudeController,
@@ -50,6 +51,9 @@ class LoopSettings:
     position_gains: PositionGains = field(default_factory=PositionGains)
     attitude_gains: AttitudeGains = field(default_factory=AttitudeGains)
     envelope: FlightEnvelope | None = None  # None: eq. 53 unlimited; else the position law's limits
+    # the attitude controller's filter (allocation/hover_attitudes.py): a setpoint attitude without
+    # this hover margin is flown as the nearest one with it; None: every attitude as given
+    attitude_margin: float | None = DEFAULT_MARGIN
 
 
 @dataclass
@@ -81,6 +85,9 @@ class ControlChain:
         self.attitude_controller = AttitudeController.from_airframe(airframe, settings.attitude_gains)
         self.allocator = Allocator(airframe)
         self.slew = AttitudeSlew(settings.slew_limits) if settings.attitude_reference == "slew" else None
+        self._hover = hover_envelope(airframe) if settings.attitude_margin is not None else None
+        self._requested: np.ndarray | None = None  # the last setpoint attitude, and what is flown for it
+        self._flown: np.ndarray | None = None
         self._target: np.ndarray | None = None
         self.last_reference: AttitudeReference | None = None
 
@@ -88,15 +95,25 @@ class ControlChain:
         if self.slew is not None:
             self.slew.reset(t, attitude)
 
+    def flown_attitude(self, requested: np.ndarray) -> np.ndarray:
+        """The setpoint attitude as the attitude controller flies it (the nearest hoverable one)."""
+        if self._hover is None:
+            return requested
+        if self._requested is None or not np.array_equal(self._requested, requested):
+            self._requested = np.array(requested, dtype=float)
+            self._flown = self._hover.nearest(self._requested[None, :], self.settings.attitude_margin)[0][0]
+        return self._flown
+
     def update(self, t: float, state: VehicleState, setpoint: Setpoint):
         position_ref = PositionReference(position=setpoint.position)
+        attitude = self.flown_attitude(setpoint.attitude)
         if self.slew is not None:
-            if self._target is None or not np.array_equal(self._target, setpoint.attitude):
-                self.slew.set_target(t, setpoint.attitude)
-                self._target = setpoint.attitude
+            if self._target is None or not np.array_equal(self._target, attitude):
+                self.slew.set_target(t, attitude)
+                self._target = attitude
             attitude_ref = self.slew.sample(t)
         else:
-            attitude_ref = AttitudeReference(attitude=setpoint.attitude)
+            attitude_ref = AttitudeReference(attitude=attitude)
         self.last_reference = attitude_ref
         force_world = self.position_controller.update(t, state, position_ref).force  # eq. 53
         torque = self.attitude_controller.update(t, state, attitude_ref).torque  # eq. 55
