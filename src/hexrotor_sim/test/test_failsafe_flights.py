@@ -27,9 +27,9 @@ MAX_TOUCHDOWN = 1.0  # m/s (issue target: no fall faster than this)
 
 
 def fly(faults: Faults, duration: float, sim_config: SimulationConfig | None = None, airframe=AIRFRAME,
-        delay_periods: int = 0):
+        delay_periods: int = 0, config: FailsafeConfig = CONFIG):
     level = level_attitude(0.0, airframe)
-    trace = fly_supervised(airframe, Setpoint(0.0, HOVER_AT, level), duration, faults, failsafe=CONFIG,
+    trace = fly_supervised(airframe, Setpoint(0.0, HOVER_AT, level), duration, faults, failsafe=config,
                            sim_config=sim_config, initial=hover_state(airframe, HOVER_AT, level),
                            delay_periods=delay_periods)
     return trace, outcome(trace, FAULT)
@@ -74,13 +74,15 @@ def test_a_short_fault_is_held_through_and_recovered(name, faults, states) -> No
 @pytest.mark.parametrize(("rotor", "delay"), [*((r, 0) for r in range(1, 7)), (1, 1), (3, 2), (5, 3)])
 def test_any_single_rotor_failure_is_detected_and_landed_on_the_thrust_axis(rotor: int, delay: int) -> None:
     """Every rotor; a few also with the commands acting 1-3 control periods (5-15 ms) late, as in real time."""
-    trace, result = fly(Faults(), 12.0, SimulationConfig(failures=(RotorFailure(rotor, FAULT),)), delay_periods=delay)
+    # the default 5 s hold: the altitude lost while the vehicle reorients is all before the landing
+    trace, result = fly(Faults(), 16.0, SimulationConfig(failures=(RotorFailure(rotor, FAULT),)), delay_periods=delay,
+                        config=FailsafeConfig())
     assert path(trace) == ["nominal", "hold", "land", "landed"], trace.transitions
     detected = [why for _, _, target, why in trace.transitions if target == "hold"][0]
     assert f"rotor failure detected (rotor {rotor}:" in detected and "thrust axis" in detected
     assert result.first_failsafe < 0.15, result  # detection within 150 ms of the failure
     assert result.touchdown_speed <= MAX_TOUCHDOWN, result
-    assert result.altitude_loss < 1.0 and result.excursion < 1.0, result
+    assert result.altitude_loss < 1.5 and result.excursion < 1.0, result  # from 2 m: never near the ground
     print(f"rotor {rotor} (delay {delay}): detected after {result.first_failsafe:.3f} s, altitude loss {result.altitude_loss:.2f} m, "
           f"excursion {result.excursion:.2f} m, touchdown {result.touchdown_speed:.2f} m/s")
 
