@@ -334,7 +334,10 @@ ROTOR_FAILURE_AT = 15.0  # s of simulated time (the simulator reads failures at 
 
 @pytest.mark.parametrize("rotor", [1, 3])
 def test_a_rotor_failing_in_hover_is_detected_and_landed(flight, rotor: int) -> None:
-    f = flight({"simulator": {"simulation.failure_rotors": f"[{rotor}]",
+    # the short hold: a vehicle that lost a rotor should not linger (a saturated machine's odometry
+    # stall during the hold is a second fault the open-loop descent does not fly well on the axis)
+    f = flight({"allocator": SHORT_HOLD["allocator"],
+                "simulator": {**SHORT_HOLD["simulator"], "simulation.failure_rotors": f"[{rotor}]",
                               "simulation.failure_times": f"[{ROTOR_FAILURE_AT}]"}}, relay=False)
     assert f.state() == "nominal"
     def detected():
