@@ -90,6 +90,7 @@ class Flight:
         self.extra = extra or {}
         self.relay = relay  # False: no fault injection, the nodes talk directly (odom observed as it is)
         self.procs = {}
+        self.log_names: dict[str, str] = {}  # node -> its latest process's log name
         for name in ("simulator", "position_controller", "attitude_controller", "allocator"):
             self.start(name)
         self.node = rclpy.create_node("safety_test", namespace=namespace, context=context)
@@ -119,7 +120,8 @@ class Flight:
         args = ros_arguments(spec, self.namespace, params_files(spec), overrides)
         if self.relay:
             args += REMAPS.get(name, [])
-        self.procs[name] = self.processes.start(f"{name}{len(self.processes.procs)}",
+        self.log_names[name] = f"{name}{len(self.processes.procs)}"
+        self.procs[name] = self.processes.start(self.log_names[name],
                                                 ["hexrotor", "run", spec.package, spec.executable, *args])
         return self.procs[name]
 
@@ -297,8 +299,14 @@ def test_a_killed_allocator_is_landed_by_the_vehicle_and_a_restarted_one_sends_n
     restarted = time.monotonic()
     f.start("allocator")
     f.spin_until(lambda: any(t > restarted for t, _ in f.record.statuses), 30.0, "the restarted allocator")
-    first = next(s for t, s in f.record.statuses if t > restarted)
-    assert first.state == "nominal" and not first.failsafe, first  # nothing before its inputs were fresh
+
+    def transitions() -> list[str]:
+        return [line for line in f.processes.log(f.log_names["allocator"]).splitlines() if "failsafe state" in line]
+
+    f.spin_until(transitions, 30.0, "the restarted allocator's first transition")
+    # its first transition is waiting -> nominal: nothing was sent before its inputs were fresh (its
+    # status topic may be matched by this observer only after the first messages, so the log says it)
+    assert "failsafe state waiting -> nominal" in transitions()[0], transitions()
 
 
 # ------------------------------------------------------------------------- faults recovered
