@@ -138,6 +138,8 @@ def test_stale_reason_names_each_input() -> None:
     assert dog.stale_reason(10.5) == ""  # at the timeout: still fresh
     assert dog.stale_reason(10.73) == "odometry stale 0.73 s > 0.5 s"
     assert dog.stale_reason(11.0) == "odometry stale 1.00 s > 0.5 s; force_cmd stale 0.60 s > 0.5 s"
+    assert dog.stale_reason(11.0, ("force_cmd", "torque_cmd")) == "force_cmd stale 0.60 s > 0.5 s"  # chosen streams
+    assert dog.stale_reason(11.0, ("odometry",)) == "odometry stale 1.00 s > 0.5 s"
     dog.timeouts["odometry"] = 2.0
     assert dog.stale_reason(11.0) == "force_cmd stale 0.60 s > 0.5 s"  # separate timeouts
 

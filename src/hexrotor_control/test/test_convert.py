@@ -22,7 +22,9 @@ from hexrotor_control.nodes.convert import (  # noqa: E402
     rotor_command_to_msg,
     rotor_state_from_msg,
     rotor_state_to_msg,
+    TrajectoryPoint,
     trajectory_from_msg,
+    trajectory_to_msg,
     wrench_from_msg,
     wrench_to_msg,
 )
@@ -125,3 +127,24 @@ def test_rotor_command_at_the_limits_with_round_off_is_accepted() -> None:
     command.values = [-5.0, 1000.0, 1.0, 1.0, 1.0, 1.0]
     with pytest.raises(InvalidMessage, match=r"rotor 1: -5 rad/s .*; rotor 2: 1000 rad/s"):  # every rotor named
         rotor_command_from_msg(command, FIXED)
+
+
+def test_trajectory_round_trip_with_feed_forward_and_the_level_request() -> None:
+    rng = np.random.default_rng(3)
+    points = [TrajectoryPoint(time_from_start_ns=k * 20_000_000 + (1_500_000_000 if k == 2 else 0),
+                              position=rng.normal(size=3), velocity=rng.normal(size=3), acceleration=rng.normal(size=3),
+                              attitude=None if k == 1 else Rotation.from_rotvec(rng.normal(size=3)).as_quat(),
+                              body_rate=rng.normal(size=3), body_acceleration=rng.normal(size=3)) for k in range(3)]
+    msg = trajectory_to_msg(4_000_000_001, points)
+    assert msg.header.frame_id == "odom" and (msg.header.stamp.sec, msg.header.stamp.nanosec) == (4, 1)
+    assert (msg.points[2].time_from_start.sec, msg.points[2].time_from_start.nanosec) == (1, 540_000_000)
+    decoded = trajectory_from_msg(msg)
+    assert len(decoded) == len(points)
+    for sent, got in zip(points, decoded):
+        assert got.time_from_start_ns == sent.time_from_start_ns
+        for name in ("position", "velocity", "acceleration", "body_rate", "body_acceleration"):
+            assert getattr(got, name).tolist() == getattr(sent, name).tolist(), name  # float64 on the wire: exact
+        if sent.attitude is None:
+            assert got.attitude is None  # sent as the all-zero quaternion: "level, current yaw"
+        else:
+            np.testing.assert_allclose(got.attitude, sent.attitude, rtol=0, atol=1e-15)

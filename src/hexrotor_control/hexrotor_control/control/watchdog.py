@@ -9,7 +9,7 @@ than its timeout; a stream never received is reported by :meth:`ArrivalWatchdog.
 from __future__ import annotations
 
 import time
-from typing import Mapping
+from typing import Iterable, Mapping
 
 
 def steady_now() -> float:
@@ -39,10 +39,11 @@ class ArrivalWatchdog:
         self._stale.update(newly)
         return newly
 
-    def stale_reason(self, now: float) -> str:
-        """Why the inputs cannot be trusted at ``now`` ('' when every stream is fresh)."""
+    def stale_reason(self, now: float, streams: Iterable[str] | None = None) -> str:
+        """Why the inputs (``streams``, default all) cannot be trusted at ``now`` ('' when fresh)."""
         reasons = []
-        for name, timeout in self.timeouts.items():
+        chosen = self.timeouts if streams is None else {name: self.timeouts[name] for name in streams}
+        for name, timeout in chosen.items():
             arrival = self._arrivals.get(name)
             if arrival is None:
                 reasons.append(f"{name} never received")

@@ -12,14 +12,15 @@ ids: an empty frame id means the expected one, any other is refused) and raises
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped, Quaternion, Vector3, WrenchStamped
+from geometry_msgs.msg import PoseStamped, Quaternion, Transform, Twist, Vector3, WrenchStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import MultiDOFJointTrajectory
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from hexrotor_control.model.airframe import Airframe
 from hexrotor_control.model.frames import normalize_quaternion, rotate_vector, world_to_body
@@ -195,6 +196,29 @@ def trajectory_from_msg(msg: MultiDOFJointTrajectory, world_frame: str = WORLD_F
             body_acceleration=_finite(f"point {index} angular acceleration", vector(acc.angular)) if acc else zero,
         ))
     return points
+
+
+def trajectory_to_msg(header_ns: int, points: Sequence[TrajectoryPoint]) -> MultiDOFJointTrajectory:
+    """A trajectory setpoint in ``odom``: one joint (``base_link``) per point; point i applies from
+    ``header_ns + time_from_start_ns`` (a zero stamp: from its receipt). An attitude None sends the
+    all-zero quaternion ("level, current yaw"), as :func:`trajectory_from_msg` reads it."""
+    msg = MultiDOFJointTrajectory()
+    set_stamp(msg.header, header_ns)
+    msg.header.frame_id = WORLD_FRAME
+    msg.joint_names = [BODY_FRAME]
+    for point in points:
+        out = MultiDOFJointTrajectoryPoint()
+        transform, velocity, acceleration = Transform(), Twist(), Twist()
+        fill_vector(transform.translation, point.position)
+        fill_quaternion(transform.rotation, np.zeros(4) if point.attitude is None else point.attitude)
+        fill_vector(velocity.linear, point.velocity)
+        fill_vector(velocity.angular, point.body_rate)
+        fill_vector(acceleration.linear, point.acceleration)
+        fill_vector(acceleration.angular, point.body_acceleration)
+        out.transforms, out.velocities, out.accelerations = [transform], [velocity], [acceleration]
+        out.time_from_start.sec, out.time_from_start.nanosec = divmod(int(point.time_from_start_ns), 1_000_000_000)
+        msg.points.append(out)
+    return msg
 
 
 def rotor_command_to_msg(ns: int, frame: str, mode: int, values: np.ndarray) -> RotorCommand:

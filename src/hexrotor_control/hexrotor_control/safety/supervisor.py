@@ -61,6 +61,9 @@ class Output:
     solve_time: float
 
 
+_COMMAND_STREAMS = ("force_cmd", "torque_cmd")
+
+
 class AllocationSupervisor:
     def __init__(self, airframe: Airframe, settings: AllocatorSettings, config: FailsafeConfig,
                  floor: float = 0.0) -> None:
@@ -70,6 +73,7 @@ class AllocationSupervisor:
         self.pairing = WrenchPairing()
         self.events: list[str] = []  # log lines for the node (drained by it)
         self.transitions: list[Transition] = []
+        self.arrivals = ArrivalWatchdog({})
         self._configure(settings, config)
         self.machine = FailsafeStateMachine(config.hold_time, config.odometry_grace)
         self.fallback = FallbackController(airframe, config, self.allocator)
@@ -85,9 +89,8 @@ class AllocationSupervisor:
     # ------------------------------------------------------------------ settings
     def _configure(self, settings: AllocatorSettings, config: FailsafeConfig) -> None:
         self.settings, self.config = settings, config
-        self.arrivals = getattr(self, "arrivals", None) or ArrivalWatchdog({})
-        self.arrivals.timeouts = {"odometry": settings.odom_timeout, "force_cmd": settings.wrench_timeout,
-                                  "torque_cmd": settings.wrench_timeout}
+        self.arrivals.timeouts = {"odometry": settings.odom_timeout,
+                                  **{stream: settings.wrench_timeout for stream in _COMMAND_STREAMS}}
 
     def reconfigure(self, settings: AllocatorSettings, config: FailsafeConfig) -> None:
         self._configure(settings, config)
@@ -167,10 +170,9 @@ class AllocationSupervisor:
 
     # ------------------------------------------------------------------ facts
     def _odometry_problem(self, now: float) -> str:
-        arrival = self.arrivals.stale_reason(now)
-        odometry_part = [p for p in arrival.split("; ") if p.startswith("odometry")]
-        if odometry_part:
-            return odometry_part[0]
+        arrival = self.arrivals.stale_reason(now, ("odometry",))
+        if arrival:
+            return arrival
         if (self._odometry is not None and self._answered == self._odometry[0]
                 and now - self._odometry_since > self.settings.odom_timeout):
             return (f"odometry stamp frozen at {self._odometry[0] * 1e-9:.3f} s for "
@@ -178,9 +180,9 @@ class AllocationSupervisor:
         return ""
 
     def _command_problem(self, now: float) -> str:
-        stale = [p for p in self.arrivals.stale_reason(now).split("; ") if p and not p.startswith("odometry")]
+        stale = self.arrivals.stale_reason(now, _COMMAND_STREAMS)
         if stale:
-            return "; ".join(stale)
+            return stale
         if self._progress is None:
             return "no paired force_cmd/torque_cmd yet"
         if now - self._progress > self.config.progress_timeout:
