@@ -297,6 +297,21 @@ def test_newest_setpoint_wins_and_is_parsed_once_at_the_next_odometry(rig: Rig) 
                                atol=1e-9)
 
 
+def test_a_pose_under_a_newer_trajectory_stays_until_its_first_point(rig: Rig) -> None:
+    """Pose, then a trajectory due 1 s later, both before the next odometry (as `hexrotor fly` sends
+    them): the pose is flown until the trajectory's first point is due, as if parsed on arrival."""
+    node = rig.add(PositionControllerNode)
+    vehicle = state()
+    rig.send_odom(T0, vehicle)
+    parses = node.setpoint_parses
+    node._on_pose(serialize_message(pose_setpoint_to_msg(np.array([5.0, 0.0, 1.0]), None)))
+    node._on_trajectory(serialize_message(trajectory_msg(T0 + 10**9, [{"t": 0.0, "p": (6.0, 0.0, 1.0)}])))
+    rig.send_odom(T0 + DT, vehicle)
+    assert node.setpoint_parses == parses + 2  # the pose, then the trajectory
+    assert node.tracker.sample(T0 + DT).position.position[0] == 5.0
+    assert node.tracker.sample(T0 + 10**9).position.position[0] == 6.0
+
+
 def test_a_setpoint_flood_is_parsed_once_per_control_period(rclpy_context: Any) -> None:
     """The callbacks themselves, in the order a flood delivers them: 10 poses per odometry sample."""
     node = PositionControllerNode(context=rclpy_context)

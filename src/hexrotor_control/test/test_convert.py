@@ -13,6 +13,7 @@ from hexrotor_control.model.state import VehicleState  # noqa: E402
 from hexrotor_control.nodes.convert import (  # noqa: E402
     COMMAND_MODES,
     InvalidMessage,
+    TrajectoryPoint,
     allocation_status_to_msg,
     odom_from_msg,
     odom_to_msg,
@@ -22,7 +23,6 @@ from hexrotor_control.nodes.convert import (  # noqa: E402
     rotor_command_to_msg,
     rotor_state_from_msg,
     rotor_state_to_msg,
-    TrajectoryPoint,
     trajectory_from_msg,
     trajectory_to_msg,
     wrench_from_msg,

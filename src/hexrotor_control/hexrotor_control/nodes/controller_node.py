@@ -27,7 +27,9 @@ CDR header, or larger than :data:`TRAJECTORY_BYTES_PER_POINT` bytes a point) is 
 being deserialized. Setpoints are coalesced: a callback only keeps the newest message; it is
 parsed and applied before the next odometry sample is controlled (or at the next watchdog tick,
 20 Hz, when no odometry comes), so at most one setpoint is parsed per control period whatever the
-setpoint rate. Newest wins: if that newest message is refused, the reference in force stays. At
+setpoint rate — or two when a trajectory arrived on top of a pose not parsed yet: that pose is
+applied first, as the reference that stays until the trajectory's first point is due (as if each
+had been parsed on arrival). Newest wins: if that newest message is refused, the reference in force stays. At
 most ``max_trajectory_points`` trajectory points are parsed per second (a budget that refills
 continuously); a trajectory beyond the budget waits for it.
 """
@@ -115,6 +117,7 @@ class ControllerNode(Node):
         self._pending: Apply | None = None
         self._last_answer: tuple[int, VehicleState, WrenchStamped] | None = None  # stamp, odometry, output
         self._setpoint_in: _RawSetpoint | None = None  # the newest setpoint message, not parsed yet
+        self._pose_before: _RawSetpoint | None = None  # a pose not parsed yet under a newer trajectory
         self._trajectory_budget = _PointBudget(self.max_trajectory_points, steady_now())
         self._warned_at: dict[str, float] = {}
         self.setpoint_parses = 0  # setpoint messages parsed (at most one per control period)
@@ -170,7 +173,7 @@ class ControllerNode(Node):
 
     def _on_pose(self, raw: bytes) -> None:
         """Keep the newest message only; it is parsed at the next odometry sample (coalescing)."""
-        self._setpoint_in = _RawSetpoint(POSE, raw)
+        self._setpoint_in, self._pose_before = _RawSetpoint(POSE, raw), None
 
     def _on_trajectory(self, raw: bytes) -> None:
         """Refuse an oversized trajectory unread; else keep it as the newest setpoint (coalescing)."""
@@ -178,6 +181,8 @@ class ControllerNode(Node):
         if points is None:
             self.trajectories_refused_unread += 1
             return
+        if self._setpoint_in is not None and self._setpoint_in.kind == POSE:
+            self._pose_before = self._setpoint_in  # in force until the trajectory's first point is due
         self._setpoint_in = _RawSetpoint(TRAJECTORY, raw, points, self.tracker.last_stamp_ns,
                                          self.get_clock().now().nanoseconds)
 
@@ -196,7 +201,12 @@ class ControllerNode(Node):
         return limit if count is None else count
 
     def _apply_setpoint(self) -> None:
-        """Parse and apply the newest setpoint message, if any (a trajectory once the budget allows)."""
+        """Parse and apply the newest setpoint message, if any (a trajectory once the budget allows);
+        first the pose it arrived on top of, if that was not parsed yet."""
+        if self._pose_before is not None:
+            before, self._pose_before = self._pose_before, None
+            self.setpoint_parses += 1
+            self._apply_pose(before.raw)
         pending = self._setpoint_in
         if pending is None:
             return
