@@ -9,6 +9,7 @@ position_controller:
     integral_gain: 0.0                     # k_i, 1/s^3, on int (r - r_d) dt; 0 = off (the paper has none)
     integral_limit: 2.0                    # m/s^2 per axis: anti-windup clamp on |k_i int e dt|
     odom_timeout: 0.5                      # s: no odometry arrival for this long -> no output (integral reset)
+    max_trajectory_points: 1000            # a setpoint/trajectory with more points is refused unread (<= 10000)
 attitude_controller:
   ros__parameters:
     rate_gain: 1.2566370614359172          # d = 2 pi 0.2 1/s (Table 3, eq. 55-58); or [dx, dy, dz]
@@ -22,3 +23,4 @@ attitude_controller:
                                            # share of a rotor's range (in v^2, or pitch) to a limit is replaced by the
                                            # nearest one that keeps it (allocation/hover_attitudes.py), with a warning
     odom_timeout: 0.5                      # s: no odometry arrival for this long -> no output
+    max_trajectory_points: 1000            # a setpoint/trajectory with more points is refused unread (<= 10000)

@@ -17,6 +17,7 @@ import platform
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -60,16 +61,17 @@ def measure_baseline(node, executor, samples: int = 2000) -> list[float]:
     return latencies
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--seconds", type=float, default=20.0, help="wall time measured (default 20)")
-    parser.add_argument("--out", default=str(ROOT / "docs/benchmarks/chain_latency.md"))
-    args = parser.parse_args()
-    os.environ.setdefault("ROS_DOMAIN_ID", str(80 + os.getpid() % 20))
-    ns = "/bench"
-    up = subprocess.Popen(["hexrotor", "up", "--ns", ns, "-p", "simulator:start_hovering:=true",
-                           "-p", "simulator:simulation.initial_position:=[0.0,0.0,2.0]"],
-                          stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)
+NODE_SET_ARGS = ["-p", "simulator:start_hovering:=true", "-p", "simulator:simulation.initial_position:=[0.0,0.0,2.0]"]
+
+
+def start_node_set(ns: str) -> subprocess.Popen:
+    """`hexrotor up` in real time, hovering at 2 m, as its own process group."""
+    return subprocess.Popen(["hexrotor", "up", "--ns", ns, *NODE_SET_ARGS],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def create_observer(ns: str):
+    """``(node, executor)``: the observer node in ``ns`` on an EventsExecutor (rclpy initialised here)."""
     rclpy.init()
     node = rclpy.create_node("bench_observer", namespace=ns)
     try:
@@ -78,33 +80,72 @@ def main() -> int:
     except ImportError:
         executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
-    odom_arrival: dict[int, float] = {}
-    cmd_arrival: dict[int, float] = {}
-    node.create_subscription(Odometry, "odom", lambda m: odom_arrival.setdefault(stamp_ns(m.header.stamp),
-                                                                                   time.monotonic()), STREAM_QOS)
-    node.create_subscription(RotorCommand, "rotor_cmd", lambda m: cmd_arrival.setdefault(
-        stamp_ns(m.header.stamp), time.monotonic()), STREAM_QOS)
-    try:
-        deadline = time.monotonic() + 60
-        while len(cmd_arrival) < 50 and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
+    return node, executor
+
+
+@dataclass
+class ChainSample:
+    """One measurement window: chain latencies (s) and rates."""
+
+    chain: list[float]
+    odom_rate: float  # Hz received by the observer
+    cmd_rate: float
+    produced_rate: float  # Hz the simulator produced, from the stamps
+    answered: float  # share of the received odometry samples answered by a rotor_cmd
+
+
+class ChainProbe:
+    """Arrival times (observer's monotonic clock) of `odom` and `rotor_cmd`, by stamp."""
+
+    def __init__(self, node, executor) -> None:
+        self.executor = executor
+        self.odom_arrival: dict[int, float] = {}
+        self.cmd_arrival: dict[int, float] = {}
+        node.create_subscription(Odometry, "odom", lambda m: self.odom_arrival.setdefault(
+            stamp_ns(m.header.stamp), time.monotonic()), STREAM_QOS)
+        node.create_subscription(RotorCommand, "rotor_cmd", lambda m: self.cmd_arrival.setdefault(
+            stamp_ns(m.header.stamp), time.monotonic()), STREAM_QOS)
+
+    def wait_for_commands(self, up: subprocess.Popen, timeout: float = 60.0) -> None:
+        deadline = time.monotonic() + timeout
+        while len(self.cmd_arrival) < 50 and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.05)
             if up.poll() is not None:
                 raise RuntimeError(f"hexrotor up exited with {up.returncode}")
-        if len(cmd_arrival) < 50:
-            raise RuntimeError("no rotor commands from the node set within 60 s")
-        odom_arrival.clear()
-        cmd_arrival.clear()
+        if len(self.cmd_arrival) < 50:
+            raise RuntimeError(f"no rotor commands from the node set within {timeout:g} s")
+
+    def measure(self, seconds: float) -> ChainSample:
+        self.odom_arrival.clear()
+        self.cmd_arrival.clear()
         start = time.monotonic()
-        while time.monotonic() - start < args.seconds:
-            executor.spin_once(timeout_sec=0.05)
+        while time.monotonic() - start < seconds:
+            self.executor.spin_once(timeout_sec=0.05)
         elapsed = time.monotonic() - start
-        odom_rate = len(odom_arrival) / elapsed
-        cmd_rate = len(cmd_arrival) / elapsed
+        odom_arrival, cmd_arrival = self.odom_arrival, self.cmd_arrival
         stamps = sorted(set(odom_arrival) | set(cmd_arrival))
         period_ns = min(np.diff(stamps)) if len(stamps) > 1 else 1
         produced_rate = ((stamps[-1] - stamps[0]) / period_ns + 1) / elapsed  # samples the simulator made
         chain = [cmd_arrival[s] - odom_arrival[s] for s in cmd_arrival if s in odom_arrival]
-        answered = len(chain) / max(1, len(odom_arrival))
+        return ChainSample(chain, len(odom_arrival) / elapsed, len(cmd_arrival) / elapsed, produced_rate,
+                           len(chain) / max(1, len(odom_arrival)))
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seconds", type=float, default=20.0, help="wall time measured (default 20)")
+    parser.add_argument("--out", default=str(ROOT / "docs/benchmarks/chain_latency.md"))
+    args = parser.parse_args()
+    os.environ.setdefault("ROS_DOMAIN_ID", str(80 + os.getpid() % 20))
+    ns = "/bench"
+    up = start_node_set(ns)
+    node, executor = create_observer(ns)
+    probe = ChainProbe(node, executor)
+    try:
+        probe.wait_for_commands(up)
+        sample = probe.measure(args.seconds)
+        chain, odom_rate, cmd_rate = sample.chain, sample.odom_rate, sample.cmd_rate
+        produced_rate, answered = sample.produced_rate, sample.answered
         baseline = measure_baseline(node, executor)
     finally:
         stop_process_groups([up], grace=15.0)
