@@ -39,6 +39,10 @@ ALLOWED = {
     "bringup": {"model", "control", "allocation", "safety", "nodes", "sim", "sim_node", "bringup"},
 }
 CORE_LAYERS = ("model", "control", "allocation", "safety", "sim")
+# bringup modules that work on files alone (analysis, maneuver files, reports, bag files): no ROS runtime
+OFFLINE_MODULES = ("hexrotor_bringup.analysis", "hexrotor_bringup.maneuvers", "hexrotor_bringup.reporting",
+                   "hexrotor_bringup.recording.bag_writer", "hexrotor_bringup.recording.bag_files",
+                   "hexrotor_bringup.recording.types", "hexrotor_bringup.recording.session_metadata")
 ROS_RUNTIME = ("rclpy", "rcl_interfaces", "rosgraph_msgs", "builtin_interfaces", "launch", "launch_ros",
                "geometry_msgs", "nav_msgs", "sensor_msgs", "std_msgs", "trajectory_msgs", "diagnostic_msgs",
                "hexrotor_msgs")
@@ -110,8 +114,8 @@ def layering_violations(graph: dict[str, set[str]]) -> list[str]:
             top = target.split(".")[0]
             if layer in CORE_LAYERS and top in ROS_RUNTIME:
                 problems.append(f"{module} ({layer}) imports the ROS runtime: {target}")
-            if module.startswith("hexrotor_bringup.analysis") and top in ROS_RUNTIME:
-                problems.append(f"{module} (offline analysis) imports the ROS runtime: {target}")
+            if module.startswith(OFFLINE_MODULES) and top in ROS_RUNTIME:
+                problems.append(f"{module} (offline) imports the ROS runtime: {target}")
     return problems
 
 

@@ -1,14 +1,20 @@
-"""Fly one maneuver with the node set as separate processes (DDS), and record the odometry.
+"""Fly one plan with the node set as separate processes (DDS), optionally recorded; keep the odometry.
 
-Used by `make demo` and the system tests. Determinism: controllers and allocator start first
-and receive the setpoint (transient-local) before the simulator starts, so every run begins at
-sim time 0 with the same inputs; in lockstep the run is then bit-for-bit repeatable.
+The one runner behind `hexrotor fly`, `make demo` and the system tests. Determinism: controllers and
+allocator start first and hold every setpoint (the pose for t = 0 and the one trajectory for later
+times, both transient-local and acknowledged, in that order) before the simulator starts, so every
+run begins at sim time 0 with the same inputs; in lockstep the run is then bit-for-bit repeatable.
+The simulator waits for every odometry reader (the chain, this runner and the recorder when asked
+for) before its first step, so the bag holds every sample.
+Live parameter changes are set through the parameter services when the odometry passes their time:
+in lockstep that moment depends on scheduling, so a plan with changes is repeatable only to a sample.
 """
 from __future__ import annotations
 
 import subprocess
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import rclpy
@@ -18,17 +24,56 @@ from hexrotor_control.model.geometry import level_attitude
 from hexrotor_control.model.params import airframe_path
 from hexrotor_control.model.state import VehicleState
 from hexrotor_control.nodes.common import RECORDED_STREAM_QOS, SETPOINT_QOS
-from hexrotor_control.nodes.convert import odom_from_msg, pose_setpoint_to_msg, rotor_state_from_msg, stamp_ns
+from hexrotor_control.nodes.convert import (
+    TrajectoryPoint,
+    odom_from_msg,
+    pose_setpoint_to_msg,
+    rotor_state_from_msg,
+    stamp_ns,
+    trajectory_to_msg,
+)
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.srv import SetParameters
 from rclpy.duration import Duration
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from hexrotor_bringup.analysis.scenarios import START, attitude_step_target
 from hexrotor_bringup.processes import stop_process_groups
 
+CHAIN = ("position_controller", "attitude_controller", "allocator")
+CHAIN_ODOM_READERS = 3  # the two controllers and the allocator
+STOP_GRACE = 15.0  # s: a recorder finishing its file, a node flushing its log
+
+
+@dataclass(frozen=True)
+class ParameterChange:
+    time: float  # s of sim time
+    node: str
+    name: str
+    value: Any
+
+
+@dataclass(frozen=True)
+class NodeSetPlan:
+    """What one flight sends and sets: the t = 0 pose, the later setpoints as one trajectory, the parameters."""
+
+    label: str
+    airframe: str  # a name in config/airframes or a file
+    duration: float  # s of simulated time
+    pose: tuple[np.ndarray, np.ndarray | None]  # the setpoint at t = 0: position, attitude (None: level)
+    trajectory_header_ns: int | None = None  # the later setpoints: one trajectory from this stamp
+    trajectory: tuple[TrajectoryPoint, ...] = ()
+    parameters: tuple[str, ...] = ()  # NODE:NAME:=VALUE for hexrotor up (the mode is added by the runner)
+    parameter_changes: tuple[ParameterChange, ...] = ()
+
 
 @dataclass(frozen=True)
 class Flight:
+    """A Sec. VIII step flight from level hover at START (the tests' and the paper's maneuvers)."""
+
     label: str
     airframe: str
     step: np.ndarray
@@ -36,76 +81,167 @@ class Flight:
     params: tuple[str, ...]  # NODE:NAME:=VALUE for hexrotor up
     duration: float  # s of simulated time
 
+    def plan(self) -> NodeSetPlan:
+        airframe = load_airframe(airframe_path(self.airframe))
+        target = attitude_step_target(airframe) if self.attitude_step else level_attitude(0.0, airframe)
+        return NodeSetPlan(self.label, self.airframe, self.duration, (START + self.step, target), parameters=(
+            *self.params, f"simulator:duration:={self.duration}", "simulator:start_hovering:=true",
+            f"simulator:simulation.initial_position:=[{START[0]},{START[1]},{START[2]}]"))
 
-def _up(only: list[str], airframe: str, params: list[str], namespace: str, log) -> subprocess.Popen:
+
+@dataclass
+class FlightOutcome:
+    trace: dict[str, Any]  # odometry trace, see fly_plan
+    node_failure: str | None = None  # which process died, and how; None when all finished
+    recorder_status: int | None = None  # the recorder's exit status (None: not recorded)
+    parameter_results: list[str] = field(default_factory=list)  # one line per live parameter change
+
+
+def _up(only: Sequence[str], airframe: str, params: Sequence[str], namespace: str, log) -> subprocess.Popen:
     argv = ["hexrotor", "up", "--ns", namespace, "--airframe", airframe, "--only", *only]
     for item in params:
         argv += ["-p", item]
     return subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
 
 
-def _stop(proc: subprocess.Popen) -> None:
-    stop_process_groups([proc], grace=15.0)
-
-
 def fly_node_set(flight: Flight, namespace: str, log, mode: str = "lockstep") -> dict[str, np.ndarray]:
-    """Fly ``flight`` under ``namespace``; node output to ``log``; returns the odometry trace (one sample per
-    stamp: time, position, velocity, attitude, angular velocity) and the first and last rotor states."""
-    airframe = load_airframe(airframe_path(flight.airframe))
-    target_attitude = attitude_step_target(airframe) if flight.attitude_step else level_attitude(0.0, airframe)
+    """Fly a step ``flight`` under ``namespace`` (node output to ``log``); the odometry trace."""
+    outcome = fly_plan(flight.plan(), namespace, log, mode)
+    if outcome.node_failure:
+        raise RuntimeError(outcome.node_failure)
+    return outcome.trace
+
+
+def fly_plan(plan: NodeSetPlan, namespace: str, log, mode: str = "lockstep",
+             recorder: Callable[[], subprocess.Popen] | None = None,
+             progress: Callable[[float], None] | None = None) -> FlightOutcome:
+    """Fly ``plan`` under ``namespace``; node output to ``log``.
+
+    ``recorder``: starts a recorder process (subscribed before the simulator starts; stopped with
+    SIGTERM after the last sample, so it finishes its bag). ``progress(sim_time)`` is called as the
+    odometry arrives. The trace: one sample per stamp (a republished lockstep sample is one sample) —
+    time, position, velocity, attitude, angular velocity — and the first and last rotor states.
+    """
+    airframe = load_airframe(airframe_path(plan.airframe))
     context = rclpy.context.Context()
     rclpy.init(context=context)
-    node = rclpy.create_node("demo", namespace=namespace, context=context)
+    node = rclpy.create_node("flight", namespace=namespace, context=context)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    # By stamp, the first copy kept: a republished sample (lockstep) is one sample.
-    samples: dict[int, VehicleState] = {}
-    node.create_subscription(Odometry, "odom", lambda m: samples.setdefault(*odom_from_msg(m)), RECORDED_STREAM_QOS)
+    samples: dict[int, VehicleState] = {}  # by stamp, the first copy kept
+
+    def on_odom(msg: Odometry) -> None:
+        stamp, state = odom_from_msg(msg)
+        if samples.setdefault(stamp, state) is state and progress is not None:
+            progress(stamp * 1e-9)
+
+    node.create_subscription(Odometry, "odom", on_odom, RECORDED_STREAM_QOS)
     rotors: dict[int, np.ndarray] = {}  # actual rotor states (rad/s, or pitch rad)
-    pitch = airframe.rotor_kind == "variable_pitch"
     node.create_subscription(JointState, "rotor_state", lambda m: rotors.setdefault(
         stamp_ns(m.header.stamp), rotor_state_from_msg(m, airframe)), RECORDED_STREAM_QOS)
-    setpoint = node.create_publisher(PoseStamped, "setpoint/pose", SETPOINT_QOS)
-    setpoint.publish(pose_setpoint_to_msg(START + flight.step, target_attitude))
-    params = [*flight.params, f"simulator:duration:={flight.duration}", f"simulator:mode:={mode}",
-              "simulator:start_hovering:=true", "simulator:start_subscribers:=4",
-              f"simulator:simulation.initial_position:=[{START[0]},{START[1]},{START[2]}]"]
-    chain = _up(["position_controller", "attitude_controller", "allocator"], flight.airframe, params, namespace, log)
-    simulator = None
+    pose_pub = node.create_publisher(PoseStamped, "setpoint/pose", SETPOINT_QOS)
+    trajectory_pub = node.create_publisher(MultiDOFJointTrajectory, "setpoint/trajectory", SETPOINT_QOS)
+    odom_readers = CHAIN_ODOM_READERS + 1 + (1 if recorder else 0)  # + this observer (+ the recorder)
+    params = [*plan.parameters, f"simulator:mode:={mode}", f"simulator:start_subscribers:={odom_readers}"]
+    outcome = FlightOutcome(trace={})
+    started: list[tuple[str, subprocess.Popen]] = []
+    record = None
     try:
-        _spin_until(executor, lambda: setpoint.get_subscription_count() >= 2, 60.0, "controllers to subscribe")
-        # Both controllers hold the setpoint (reliable: acknowledged) before the first odometry exists.
-        if not setpoint.wait_for_all_acked(Duration(seconds=60.0)):
-            raise RuntimeError("the controllers did not acknowledge the setpoint")
-        simulator = _up(["simulator"], flight.airframe, params, namespace, log)
-        deadline = time.monotonic() + 120.0 + 20.0 * flight.duration
+        if recorder is not None:
+            record = recorder()
+            started.append(("recorder", record))
+        chain = _up(CHAIN, plan.airframe, params, namespace, log)
+        started.append(("the controllers and allocator (hexrotor up)", chain))
+        _deliver_setpoints(plan, executor, pose_pub, trajectory_pub, started)
+        simulator = _up(["simulator"], plan.airframe, params, namespace, log)
+        started.append(("simulator", simulator))
+        changes = sorted(plan.parameter_changes, key=lambda c: c.time)
+        deadline = time.monotonic() + 120.0 + 20.0 * plan.duration
         while simulator.poll() is None and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-        if simulator.poll() is None:
-            raise RuntimeError("simulator did not finish in time")
-        last = round(flight.duration * 1e9)  # the simulator exits once it has published this stamp
-        _spin_until(executor, lambda: samples and max(samples) >= last and rotors and max(rotors) >= last, 30.0,
-                    "the last odometry sample")
+            now = max(samples) * 1e-9 if samples else 0.0
+            while changes and changes[0].time <= now:
+                outcome.parameter_results.append(_set_parameter(node, executor, namespace, changes.pop(0)))
+            if _died(started[:-1]):
+                break
+        outcome.node_failure = _died(started) or (
+            None if simulator.poll() is not None else "the simulator did not finish in time")
+        if outcome.node_failure is None:
+            last = round(plan.duration * 1e9)  # the simulator exits once every reader acknowledged this stamp
+            _spin_until(executor, lambda: samples and max(samples) >= last and rotors and max(rotors) >= last,
+                        30.0, "the last odometry sample", started)
     finally:
-        if simulator is not None:
-            _stop(simulator)
-        _stop(chain)
+        if record is not None:  # first: it finishes the bag while the chain still answers
+            stop_process_groups([record], grace=STOP_GRACE)
+            outcome.recorder_status = record.returncode
+        stop_process_groups([p for _, p in started], grace=STOP_GRACE)
         node.destroy_node()
         context.try_shutdown()
     stamps = sorted(samples)
     states = [samples[s] for s in stamps]
-    return {"rotor_start": rotors[min(rotors)] if rotors else None, "rotor_end": rotors[max(rotors)] if rotors else None,
-            "rotor_unit": "rad" if pitch else "rad/s", "time": np.array(stamps) * 1e-9,
-            "position": np.array([s.position for s in states]), "velocity": np.array([s.velocity for s in states]),
-            "attitude": np.array([s.attitude for s in states]),
-            "angular_velocity": np.array([s.angular_velocity for s in states]), "target_attitude": target_attitude}
+    outcome.trace = {
+        "rotor_start": rotors[min(rotors)] if rotors else None, "rotor_end": rotors[max(rotors)] if rotors else None,
+        "rotor_unit": "rad" if airframe.rotor_kind == "variable_pitch" else "rad/s",
+        "time": np.array(stamps) * 1e-9, "position": np.array([s.position for s in states]),
+        "velocity": np.array([s.velocity for s in states]), "attitude": np.array([s.attitude for s in states]),
+        "angular_velocity": np.array([s.angular_velocity for s in states]), "target_attitude": plan.pose[1]}
+    return outcome
 
 
-def _spin_until(executor, predicate, timeout: float, what: str | None) -> None:
+def _deliver_setpoints(plan: NodeSetPlan, executor, pose_pub, trajectory_pub, started) -> None:
+    """The t = 0 pose, then the trajectory, each held (acknowledged) by both controllers before the next."""
+    _spin_until(executor, lambda: pose_pub.get_subscription_count() >= 2 and
+                trajectory_pub.get_subscription_count() >= 2, 60.0, "the controllers to subscribe", started)
+    pose_pub.publish(pose_setpoint_to_msg(*plan.pose))
+    if not pose_pub.wait_for_all_acked(Duration(seconds=60.0)):
+        raise RuntimeError("the controllers did not acknowledge the setpoint")
+    if plan.trajectory:
+        trajectory_pub.publish(trajectory_to_msg(plan.trajectory_header_ns, list(plan.trajectory)))
+        if not trajectory_pub.wait_for_all_acked(Duration(seconds=60.0)):
+            raise RuntimeError("the controllers did not acknowledge the trajectory")
+
+
+def _set_parameter(node, executor, namespace: str, change: ParameterChange) -> str:
+    """Set one parameter of ``namespace/change.node`` (bounded wait); a line saying what happened."""
+    what = f"t = {change.time:g} s: {change.node} {change.name} := {change.value!r}"
+    client = node.create_client(SetParameters, f"{namespace}/{change.node}/set_parameters")
+    try:
+        if not client.wait_for_service(timeout_sec=5.0):
+            return f"{what}: no parameter service"
+        request = SetParameters.Request(parameters=[_parameter_msg(change.name, change.value)])
+        future = client.call_async(request)
+        deadline = time.monotonic() + 5.0
+        while not future.done() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.02)
+        if not future.done():
+            return f"{what}: no answer"
+        result = future.result().results[0]
+        return f"{what}: {'set' if result.successful else 'refused: ' + result.reason}"
+    finally:
+        node.destroy_client(client)
+
+
+def _parameter_msg(name: str, value: Any) -> ParameterMsg:
+    if isinstance(value, (list, tuple)) and value and all(isinstance(v, (int, float)) for v in value):
+        value = [float(v) for v in value]  # a double array, as in the parameter files
+    return Parameter(name, value=value).to_parameter_msg()
+
+
+def _died(started: Sequence[tuple[str, subprocess.Popen]]) -> str | None:
+    for name, proc in started:
+        code = proc.poll()
+        if code is not None and (name != "simulator" or code != 0):
+            return f"{name} exited with status {code}"
+    return None
+
+
+def _spin_until(executor, predicate, timeout: float, what: str, started=()) -> None:
     deadline = time.monotonic() + timeout
     while not predicate():
+        failure = _died(started)
+        if failure:
+            raise RuntimeError(f"{failure} while waiting for {what}")
         if time.monotonic() > deadline:
-            if what:
-                raise RuntimeError(f"timed out waiting for {what}")
-            return
+            raise RuntimeError(f"timed out waiting for {what}")
         executor.spin_once(timeout_sec=0.02)
+

@@ -106,6 +106,26 @@ def settling_time(t: np.ndarray, y: np.ndarray, initial: float = 0.0, target: fl
     return float(crossing) - step_time
 
 
+def rise_time(t: np.ndarray, y: np.ndarray, initial: float = 0.0, target: float = 1.0,
+              low: float = 0.1, high: float = 0.9) -> float:
+    """Time from the first crossing of ``low`` to the first crossing of ``high`` (fractions of the
+    step, default 10 % -> 90 %), each interpolated linearly; ``inf`` if ``high`` is never reached."""
+    t, y = _arrays(t, y)
+    z = normalized_step(y, initial, target)
+
+    def crossing(level: float) -> float:
+        above = np.flatnonzero(z >= level)
+        if above.size == 0:
+            return math.inf
+        i = int(above[0])
+        if i == 0:
+            return float(t[0])
+        return float(t[i - 1] + (t[i] - t[i - 1]) * (level - z[i - 1]) / (z[i] - z[i - 1]))
+
+    end = crossing(high)
+    return end - crossing(low) if math.isfinite(end) else math.inf
+
+
 def steady_state_error(y: np.ndarray, target: float, tail: float = 0.05) -> float:
     """target - final value (mean of the last ``tail`` of the samples)."""
     return float(target) - final_value(y, tail)

@@ -13,11 +13,11 @@ import shlex
 import sys
 from typing import Sequence
 
-from hexrotor_bringup.cli import math_commands, setpoint, up
+from hexrotor_bringup.cli import bag, fly, math_commands, record, report, setpoint, up
 from hexrotor_bringup.cli.ament import CliError, find_executable, package_executables
 
 # Subcommand modules, each with ``register(subparsers)``; handlers return an exit status.
-SUBCOMMANDS = (math_commands, up, setpoint)
+SUBCOMMANDS = (math_commands, up, setpoint, fly, record, bag, report)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:

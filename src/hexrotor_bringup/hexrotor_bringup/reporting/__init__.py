@@ -1,0 +1,1 @@
+"""Flight reports from a recorded bag alone: `hexrotor report BAG` (docs/reports.md). No ROS runtime."""
