@@ -9,6 +9,7 @@ back by two independent readers (rosbags AnyReader and the mcap library), whose 
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -42,7 +43,7 @@ def viii_b_session(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess]
     with pytest.MonkeyPatch.context() as env:
         env.setenv("ROS_DOMAIN_ID", str(next_domain_id()))
         env.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        flown = _fly("paper_viii_b", directory, f"/fly{directory.parent.name[-6:].replace('-', '_')}")
+        flown = _fly("paper_viii_b", directory, f"/fly{os.getpid()}")
     return directory, flown
 
 

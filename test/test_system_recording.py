@@ -127,6 +127,14 @@ def test_a_killed_recorder_loses_at_most_about_a_second(processes, rclpy_context
     assert lost_s <= 1.0, f"the killed recorder lost {lost_s:.2f} s of odometry"
     assert len(set(in_bag) - {stamp for stamp, _ in observer.odom}) <= 0.01 * len(in_bag)  # the same stream
 
+    # What is left is reportable: `hexrotor report` on the repaired bag.
+    reported = _hexrotor("report", str(bag), "-o", str(tmp_path / "report"))
+    assert reported.returncode == 0, reported.stderr
+    metrics = json.loads((tmp_path / "report" / "report.json").read_text())["metrics"]
+    assert metrics["odometry.samples"] == odom_count
+    assert metrics["position_error.max"] < 0.05  # hovering at its start throughout
+    assert (tmp_path / "report" / "position.png").stat().st_size > 10_000
+
 
 def test_a_stopped_recorder_leaves_a_complete_bag_with_what_flew(processes, rclpy_context, ros_namespace,
                                                                  tmp_path) -> None:

@@ -118,7 +118,7 @@ def fly_plan(plan: NodeSetPlan, namespace: str, log, mode: str = "lockstep",
     """Fly ``plan`` under ``namespace``; node output to ``log``.
 
     ``recorder``: starts a recorder process (subscribed before the simulator starts; stopped with
-    SIGTERM after the last sample, so it finishes its bag). ``progress(sim_time)`` is called as the
+    SIGTERM after the last sample and after the chain, so it finishes its bag). ``progress(sim_time)`` is called as the
     odometry arrives. The trace: one sample per stamp (a republished lockstep sample is one sample) —
     time, position, velocity, attitude, angular velocity — and the first and last rotor states.
     """
@@ -171,10 +171,12 @@ def fly_plan(plan: NodeSetPlan, namespace: str, log, mode: str = "lockstep",
             _spin_until(executor, lambda: samples and max(samples) >= last and rotors and max(rotors) >= last,
                         30.0, "the last odometry sample", started)
     finally:
-        if record is not None:  # first: it finishes the bag while the chain still answers
+        # The chain first: once odometry has ended it would soon enter its failsafe (and the bag record
+        # it); then the recorder, which finishes the bag.
+        stop_process_groups([p for _, p in started if p is not record], grace=STOP_GRACE)
+        if record is not None:
             stop_process_groups([record], grace=STOP_GRACE)
             outcome.recorder_status = record.returncode
-        stop_process_groups([p for _, p in started], grace=STOP_GRACE)
         node.destroy_node()
         context.try_shutdown()
     stamps = sorted(samples)

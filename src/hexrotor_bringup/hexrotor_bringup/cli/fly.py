@@ -26,7 +26,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     fly.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
                      help="lockstep: repeatable, as fast as the chain answers (default); realtime: wall-clock paced")
     fly.add_argument("-o", "--output", type=Path, metavar="DIR",
-                     help="session directory (default sessions/MANEUVER_YYYY_MM_DD-HH_MM_SS); must not exist")
+                     help="session directory (default sessions/MANEUVER_YYYY_MM_DD-HH_MM_SS); must not exist, or be empty")
     fly.add_argument("--namespace", "--ns", default="/hexrotor", help="vehicle namespace (default /hexrotor)")
     fly.set_defaults(func=run_fly)
 
