@@ -56,6 +56,8 @@ def test_real_time_metrics_match_lockstep(ros_domain_id, lockstep_runs, tmp_path
         target = START[axis] + TRANSLATION_STEP[axis]
         lock = step_axis(lockstep_runs[0]["time"], lockstep_runs[0]["position"][:, axis], START[axis], target)
         real = step_axis(realtime["time"], realtime["position"][:, axis], START[axis], target)
+        print(f"axis {axis}: real time zeta {real.damping_ratio:.4f} omega_n {real.natural_frequency:.4f} overshoot "
+              f"{real.overshoot:.4f}; lockstep {lock.damping_ratio:.4f} {lock.natural_frequency:.4f} {lock.overshoot:.4f}")
         assert abs(real.damping_ratio - lock.damping_ratio) <= 0.02
         assert abs(real.natural_frequency - lock.natural_frequency) <= 0.06 * lock.natural_frequency
         assert abs(real.overshoot - lock.overshoot) <= 0.01

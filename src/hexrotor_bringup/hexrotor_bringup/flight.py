@@ -146,6 +146,7 @@ def fly_plan(plan: NodeSetPlan, namespace: str, log, mode: str = "lockstep",
     outcome = FlightOutcome(trace={})
     started: list[tuple[str, subprocess.Popen]] = []
     record = None
+    ended = False  # the last sample arrived: the simulator is finishing by itself
     try:
         if recorder is not None:
             record = recorder()
@@ -156,24 +157,36 @@ def fly_plan(plan: NodeSetPlan, namespace: str, log, mode: str = "lockstep",
         simulator = _up(["simulator"], plan.airframe, params, namespace, log)
         started.append(("simulator", simulator))
         changes = sorted(plan.parameter_changes, key=lambda c: c.time)
+        last = round(plan.duration * 1e9)  # the simulator's last stamp: the flight is over once it is here
+
+        def reached_end() -> bool:
+            return bool(samples) and max(samples) >= last and bool(rotors) and max(rotors) >= last
+
         deadline = time.monotonic() + 120.0 + 20.0 * plan.duration
-        while simulator.poll() is None and time.monotonic() < deadline:
+        while not reached_end() and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
             now = max(samples) * 1e-9 if samples else 0.0
             while changes and changes[0].time <= now:
                 outcome.parameter_results.append(_set_parameter(node, executor, namespace, changes.pop(0)))
-            if _died(started[:-1]):
+            if _died(started):
                 break
-        outcome.node_failure = _died(started) or (
-            None if simulator.poll() is not None else "the simulator did not finish in time")
-        if outcome.node_failure is None:
-            last = round(plan.duration * 1e9)  # the simulator exits once every reader acknowledged this stamp
-            _spin_until(executor, lambda: samples and max(samples) >= last and rotors and max(rotors) >= last,
-                        30.0, "the last odometry sample", started)
+            if simulator.poll() is not None:  # it exits once every reader acknowledged the last stamp
+                deadline = min(deadline, time.monotonic() + 30.0)
+        ended = reached_end()
+        outcome.node_failure = _died(started) or (None if ended else (
+            "the last odometry sample did not arrive" if simulator.poll() is not None
+            else "the simulator did not finish in time"))
     finally:
-        # The chain first: once odometry has ended it would soon enter its failsafe (and the bag record
-        # it); then the recorder, which finishes the bag.
-        stop_process_groups([p for _, p in started if p is not record], grace=STOP_GRACE)
+        # The chain first, as soon as the last sample is here: with odometry ended it would enter its
+        # failsafe (and the bag would record it). Then the simulator, which exits by itself once every
+        # reader (the recorder too) acknowledged its last samples. Then the recorder: it finishes the bag.
+        stop_process_groups([p for name, p in started if p is not record and name != "simulator"], grace=STOP_GRACE)
+        for name, proc in started:
+            if name == "simulator":
+                try:
+                    proc.wait(timeout=35.0 if ended else 0.1)
+                except subprocess.TimeoutExpired:
+                    stop_process_groups([proc], grace=STOP_GRACE)
         if record is not None:
             stop_process_groups([record], grace=STOP_GRACE)
             outcome.recorder_status = record.returncode
