@@ -107,3 +107,22 @@ def test_fly_lists_the_shipped_maneuvers() -> None:
     for name in ("paper_viii_b", "paper_viii_c", "figure_eight", "hover_tilted", "rotor_failure"):
         assert name in names
     assert np.all([not n.endswith(".yaml") for n in names])
+
+
+def test_a_trajectory_maneuver_with_a_live_parameter_change(ros_domain_id, tmp_path, ros_namespace) -> None:
+    """The pose + trajectory delivery over DDS, and a live change through the parameter service."""
+    maneuver = tmp_path / "short_move.yaml"
+    maneuver.write_text(
+        "name: short_move\ndescription: hover, a 3 s minimum-jerk move of 1 m in x, a live gain change\n"
+        "airframe: paper_hexrotor\nduration: 6.0\nstart: {position: [0.0, 0.0, 5.0]}\n"
+        "setpoints:\n  - {t: 0.0, pose: {position: [0.0, 0.0, 5.0]}}\n"
+        "  - {t: 1.0, trajectory: {minimum_jerk: {duration: 3.0, position: [1.0, 0.0, 5.0]}}}\n"
+        "parameter_changes:\n  - {t: 2.0, node: position_controller, name: integral_gain, value: 0.05}\n"
+        "criteria:\n  - {metric: position_error.final, max: 0.02}\n  - {metric: failsafe.seconds, max: 0.0}\n")
+    directory = tmp_path / "session"
+    flown = _fly(str(maneuver), directory, ros_namespace)
+    assert flown.returncode == 0, f"{flown.stdout}\n{flown.stderr}"
+    assert "parameter change t = 2 s: position_controller integral_gain := 0.05: set" in flown.stdout
+    report = json.loads((directory / "report" / "report.json").read_text())
+    assert report["metrics"]["setpoint_trajectory.count"] == 1 and report["metrics"]["setpoint_pose.count"] == 1
+    assert report["metrics"]["position_error.max"] < 0.1  # tracked the move, feed-forward and all

@@ -260,6 +260,9 @@ EIGHT = ["setpoints", 1, "trajectory", "figure_eight"]
      "parameter_changes[1].t: 1 s is before the previous change's 2 s (in time order)"),
     (_set(["parameter_changes"], [{"t": 2.0, "node": "allocator", "name": "x"}]),
      "parameter_changes[0].value: missing"),
+    (_set(["parameter_changes"], [{"t": 2.0, "node": "simulator", "name": "control_rate", "value": 100.0}]),
+     "parameter_changes[0].node: the simulator reads its parameters at start only: set it under parameters "
+     "(or at t = 0)"),
     (_set(["faults"], [{"t": 8.0, "fail_rotor": 0}]), "faults[0].fail_rotor: must be an integer >= 1, got 0"),
     (_set(["faults"], [{"t": 8.0, "fail_rotor": 2}, {"t": 9.0, "fail_rotor": 2}]),
      "faults[1].fail_rotor: rotor 2 already fails earlier in the list"),

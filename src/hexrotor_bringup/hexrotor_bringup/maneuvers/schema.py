@@ -481,6 +481,9 @@ def _parameter_changes(f: _Fields, value: Any, duration: float) -> tuple[Paramet
         node = f.node(f"{path}.node", b["node"])
         name = f.text(f"{path}.name", b["name"])
         _check_not_reserved(f, f"{path}.name", node, name)
+        if node == "simulator" and t > 0.0:  # it validates, then refuses, every live change
+            raise f.error(f"{path}.node", "the simulator reads its parameters at start only: set it under "
+                                          "parameters (or at t = 0)")
         result.append(ParameterChange(t, node, name, f.parameter_value(f"{path}.value", b["value"])))
     return tuple(result)
 
