@@ -170,14 +170,24 @@ def main() -> int:
         f" {produced_rate:.1f} Hz at a configured 200 Hz. Received by the observer: odometry {odom_rate:.1f} Hz,"
         f" rotor_cmd {cmd_rate:.1f} Hz; of the odometry samples it received, {100 * answered:.1f} % were answered.",
         "",
-        f"Machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
-        f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC.",
+        machine_line(),
     ]
+    publish(lines, args.out)
+    return 0
+
+
+def machine_line() -> str:
+    """The closing line of every benchmark table: where and when it was measured."""
+    return (f"Machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
+            f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC.")
+
+
+def publish(lines: list[str], out: str | Path) -> None:
+    """Print a benchmark's table and write it to ``out`` (docs/benchmarks/...)."""
     text = "\n".join(lines) + "\n"
     print(text)
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(text)
-    return 0
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    Path(out).write_text(text)
 
 
 if __name__ == "__main__":

@@ -12,20 +12,18 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import shutil
 import signal
 import subprocess
 import sys
 import tempfile
 import time
-from datetime import datetime, timezone
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # bench_chain_latency, beside this file
 
 import rclpy  # noqa: E402
-from bench_chain_latency import ChainProbe, create_observer, percentiles, start_node_set  # noqa: E402
+from bench_chain_latency import ChainProbe, create_observer, machine_line, percentiles, publish, start_node_set  # noqa: E402
 from hexrotor_bringup.processes import stop_process_groups  # noqa: E402
 from hexrotor_bringup.recording.bag_files import bag_info, recorded_counts  # noqa: E402
 from hexrotor_bringup.recording.recorder import start_recorder_process  # noqa: E402
@@ -119,13 +117,9 @@ def main() -> int:
         f" and wrote {written} messages over {recorded_time:.1f} s of bag ({written / max(recorded_time, 1e-9):.0f}"
         " messages/s, every topic of the namespace).",
         "",
-        f"Machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
-        f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC.",
+        machine_line(),
     ]
-    text = "\n".join(lines) + "\n"
-    print(text)
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(text)
+    publish(lines, args.out)
     return 0
 
 
