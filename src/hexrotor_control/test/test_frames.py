@@ -201,3 +201,18 @@ def test_level_yaw_is_nearest_level_attitude(yaw: float, tilt_dir: float, tilt: 
 def test_level_attitude_airframe_normal() -> None:
     airframe = load_airframe(default_airframe_path())
     np.testing.assert_allclose(geometry.level_attitude(0.4, airframe), geometry.level_attitude(0.4))
+
+
+def test_setpoint_quaternion_resolves_zero_scales_and_refuses_near_zero() -> None:
+    from hexrotor_control.model.frames import setpoint_quaternion
+
+    assert setpoint_quaternion([0.0, 0.0, 0.0, 0.0]) == (None, False)  # level, current yaw
+    q, normalised = setpoint_quaternion([0.0, 0.0, 0.0, 1.0005])
+    np.testing.assert_allclose(q, [0.0, 0.0, 0.0, 1.0])
+    assert not normalised
+    q, normalised = setpoint_quaternion([1e200, 0.0, 0.0, 1e200])  # no overflow
+    np.testing.assert_allclose(q, [2 ** -0.5, 0.0, 0.0, 2 ** -0.5])
+    assert normalised
+    for bad in ([1e-9, 0.0, 0.0, 0.0], [np.nan, 0.0, 0.0, 1.0], [np.inf, 0.0, 0.0, 0.0]):
+        with pytest.raises(ValueError):
+            setpoint_quaternion(bad)

@@ -22,6 +22,7 @@ from typing import Any, Callable, Iterator
 
 import numpy as np
 import yaml
+from hexrotor_control.model.frames import setpoint_quaternion
 
 from hexrotor_bringup.reporting.session_data import (
     ALLOCATION_STATUS,
@@ -242,15 +243,10 @@ def _unit(q: np.ndarray) -> np.ndarray | None:
 
 def _setpoint_attitude(q: np.ndarray) -> tuple[bool, np.ndarray | None]:
     """(accepted, attitude): all zero = None ("level, current yaw"); else normalised, as the nodes."""
-    if not np.all(np.isfinite(q)):
+    try:
+        return True, setpoint_quaternion(q, UNIT_TOLERANCE)[0]
+    except ValueError:
         return False, None
-    scale = float(np.max(np.abs(q)))
-    if scale == 0.0:
-        return True, None
-    direction = q / scale
-    if scale * float(np.linalg.norm(direction)) < 1e-6:
-        return False, None
-    return True, direction / np.linalg.norm(direction)
 
 
 def _frame_ok(frame: str) -> bool:

@@ -105,6 +105,24 @@ def normalize_quaternion(q: ArrayLike, tol: float = 1e-3) -> np.ndarray:
     return q / norm
 
 
+def setpoint_quaternion(q: ArrayLike, tol: float = 1e-3) -> tuple[np.ndarray | None, bool]:
+    """A setpoint's orientation: ``(None, False)`` for all zero ("level, current yaw"); else the unit
+    quaternion of its direction and whether its norm was off 1 by more than ``tol`` (normalised).
+    Scaled before the norm (the squares of 1e200 overflow, those of 1e-200 underflow); ValueError for
+    NaN/Inf or a nearly-zero, not zero, quaternion."""
+    q = np.asarray(q, dtype=float).reshape(-1)
+    if q.size != 4 or not np.all(np.isfinite(q)):
+        raise ValueError("orientation contains NaN or Inf")
+    scale = float(np.max(np.abs(q)))
+    if scale == 0.0:
+        return None, False
+    direction = q / scale
+    norm = scale * float(np.linalg.norm(direction))
+    if norm < 1e-6:
+        raise ValueError(f"orientation is nearly zero (norm {norm:.3g}) but not zero")
+    return direction / np.linalg.norm(direction), abs(norm - 1.0) > tol
+
+
 def canonical_quaternion(q: ArrayLike) -> np.ndarray:
     """The representative of ``+-q`` with non-negative scalar part (shortest rotation)."""
     q = np.asarray(q, dtype=float)

@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from hexrotor_control.model.airframe import Airframe
-from hexrotor_control.model.frames import normalize_quaternion, rotate_vector, world_to_body
+from hexrotor_control.model.frames import normalize_quaternion, rotate_vector, setpoint_quaternion, world_to_body
 from hexrotor_control.model.state import VehicleState
 from hexrotor_msgs.msg import AllocationStatus, RotorCommand
 
@@ -143,14 +143,11 @@ def pose_setpoint_from_msg(msg: PoseStamped, world_frame: str = WORLD_FRAME) -> 
     position = _finite("setpoint position", np.array([msg.pose.position.x, msg.pose.position.y,
                                                       msg.pose.position.z]))
     q = _finite("setpoint orientation", quaternion(msg.pose.orientation))
-    scale = float(np.max(np.abs(q)))
-    if scale == 0.0:
-        return PoseSetpoint(position, None, False)
-    direction = q / scale  # scaled first: the squares of 1e200 overflow, those of 1e-200 underflow
-    norm = scale * float(np.linalg.norm(direction))
-    if norm < 1e-6:
-        raise InvalidMessage(f"setpoint orientation is nearly zero (norm {norm:.3g}) but not zero")
-    return PoseSetpoint(position, direction / np.linalg.norm(direction), abs(norm - 1.0) > _UNIT_TOLERANCE)
+    try:
+        attitude, normalised = setpoint_quaternion(q, _UNIT_TOLERANCE)
+    except ValueError as exc:
+        raise InvalidMessage(f"setpoint {exc}") from None
+    return PoseSetpoint(position, attitude, normalised)
 
 
 @dataclass(frozen=True)
