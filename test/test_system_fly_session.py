@@ -57,6 +57,11 @@ def test_fly_writes_bag_report_and_passes_the_maneuver_criteria(ros_domain_id, v
     assert len(figures) >= 5 and all(f.stat().st_size > 10_000 for f in figures)
     assert (directory / "report" / "report.md").stat().st_size > 500
     assert report["metrics"]["failsafe.seconds"] == 0.0
+    flown_with = report["flown"]  # what flew, from the bag alone
+    assert sorted(flown_with["attachments"]) == ["airframe.yaml", "parameters.yaml"]
+    assert {"allocator", "attitude_controller", "position_controller", "simulator"} <= set(
+        flown_with["nodes_with_parameters"])
+    assert len(flown_with["git_revision"]) == 40 and flown_with["command_limits"]["source"].startswith("allocator")
 
 
 def test_report_of_the_viii_b_bag_gives_the_node_chain_step_figures(ros_domain_id, viii_b_session) -> None:

@@ -24,6 +24,7 @@ import numpy as np
 import yaml
 from hexrotor_control.model.frames import setpoint_quaternion
 
+from hexrotor_bringup.recording.bag_files import BagError, custom_data_of, read_metadata_file, scan_bag
 from hexrotor_bringup.reporting.session_data import (
     ALLOCATION_STATUS,
     FORCE_CMD,
@@ -59,10 +60,6 @@ EXPECTED_TYPES = {
 WORLD_FRAME = "odom"
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 UNIT_TOLERANCE = 1e-3  # as the nodes: |q| within this of 1 is accepted and renormalised
-
-
-class BagError(ValueError):
-    """A path that is not a readable bag, or a bag the report cannot use; the text says which and why."""
 
 
 # ---------------------------------------------------------------- where the messages come from
@@ -105,13 +102,9 @@ def _mcap_files(path: Path) -> list[Path]:
 
 
 def _bag_info(directory: Path) -> dict[str, Any]:
-    try:
-        document = yaml.safe_load((directory / "metadata.yaml").read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise BagError(f"{directory / 'metadata.yaml'}: cannot be read: {exc}") from None
-    info = document.get("rosbag2_bagfile_information") if isinstance(document, dict) else None
-    if not isinstance(info, dict):
-        raise BagError(f"{directory / 'metadata.yaml'}: no rosbag2_bagfile_information")
+    info = read_metadata_file(directory)  # BagError for a metadata.yaml that is not one
+    if info is None:
+        raise BagError(f"{directory / 'metadata.yaml'}: cannot be read")
     return info
 
 
@@ -200,25 +193,23 @@ def _open_source(path: Path, reader: str) -> Iterator[_Source]:
 
 # ---------------------------------------------------------------- attachments and provenance
 def _extras(path: Path, session: SessionData) -> None:
-    from mcap.reader import make_reader
-
-    if path.is_dir():
-        session.custom_data.update({str(k): str(v) for k, v in (_bag_info(path).get("custom_data") or {}).items()})
+    """Attachments, metadata records and custom_data, read as `hexrotor bag info` reads them (whole
+    records, so a cut-short file gives what it holds)."""
+    info = _bag_info(path) if path.is_dir() else None
     for file in _mcap_files(path):
         try:
-            with open(file, "rb") as stream:
-                reader = make_reader(stream)
-                for attachment in reader.iter_attachments():
-                    session.attachments[attachment.name] = bytes(attachment.data)
-                for record in reader.iter_metadata():
-                    session.mcap_metadata[record.name] = dict(record.metadata)
-        except Exception as exc:  # noqa: BLE001 - the messages were readable; report what is not
+            scan = scan_bag(file)
+        except (BagError, OSError) as exc:  # the messages were readable; report what is not
             session.notes.append(f"{file.name}: attachments/metadata not readable: {exc}")
+            continue
+        session.attachments.update({a.name: a.data for a in scan.attachments})
+        session.mcap_metadata.update({name: dict(record) for name, record in scan.metadata.items()})
+        session.custom_data.update(custom_data_of(scan, info))
     serialized = session.mcap_metadata.get("rosbag2", {}).get("serialized_metadata")
     if serialized and not path.is_dir():  # a file copied out of a rosbag2 directory keeps its custom_data
         try:
-            info = (yaml.safe_load(serialized) or {}).get("rosbag2_bagfile_information", {})
-            session.custom_data.update({str(k): str(v) for k, v in (info.get("custom_data") or {}).items()})
+            copied = (yaml.safe_load(serialized) or {}).get("rosbag2_bagfile_information", {})
+            session.custom_data.update({str(k): str(v) for k, v in (copied.get("custom_data") or {}).items()})
         except (yaml.YAMLError, AttributeError):
             pass
 
