@@ -225,6 +225,8 @@ class SimulatorNode(Node):
         self._publish_outputs()
 
     def _on_start_check(self) -> None:
+        if self._started:  # a tick already queued when the timer was destroyed (a loaded machine)
+            return
         readers = self._odom_pub.get_subscription_count()
         writers = self._rotor_cmd_sub.get_publisher_count()
         if readers >= self.run.start_subscribers and (self.run.mode != LOCKSTEP or writers >= 1):
