@@ -8,7 +8,7 @@ here in a fraction of the time, and the node chain can be checked against it.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Callable
 
 import numpy as np
@@ -71,8 +71,23 @@ class Trace:
     feasible: list[bool] = field(default_factory=list)
     method: list[str] = field(default_factory=list)
 
+    def record(self, t: float, state: SimulatorState, commands: np.ndarray, feasible: bool, method: str,
+               reference: AttitudeReference | None) -> None:
+        """Append one row: the sample ``state``, the rotor commands answered and the attitude reference flown."""
+        self.time.append(t)
+        self.position.append(state.position.copy())
+        self.velocity.append(state.velocity.copy())
+        self.attitude.append(state.attitude.copy())
+        self.body_rate.append(state.body_rate.copy())
+        self.rotor.append(state.rotor.copy())
+        self.rotor_cmd.append(np.asarray(commands, dtype=float).copy())
+        self.attitude_reference.append(np.asarray(reference.attitude if reference else state.attitude).copy())
+        self.feasible.append(bool(feasible))
+        self.method.append(str(method))
+
     def arrays(self) -> dict[str, np.ndarray]:
-        return {name: np.asarray(getattr(self, name)) for name in self.__dataclass_fields__}
+        """The rows as arrays, one per field of :class:`Trace` (a subclass adds its own)."""
+        return {f.name: np.asarray(getattr(self, f.name)) for f in fields(Trace)}
 
 
 class ControlChain:
@@ -104,7 +119,8 @@ class ControlChain:
             self._flown = self._hover.nearest(self._requested[None, :], self.settings.attitude_margin)[0][0]
         return self._flown
 
-    def update(self, t: float, state: VehicleState, setpoint: Setpoint):
+    def demand(self, t: float, state: VehicleState, setpoint: Setpoint) -> tuple[np.ndarray, np.ndarray]:
+        """The controllers' answer to one sample, unallocated: (world force f0, eq. 53; body torque, eq. 55)."""
         position_ref = PositionReference(position=setpoint.position)
         attitude = self.flown_attitude(setpoint.attitude)
         if self.slew is not None:
@@ -117,6 +133,11 @@ class ControlChain:
         self.last_reference = attitude_ref
         force_world = self.position_controller.update(t, state, position_ref).force  # eq. 53
         torque = self.attitude_controller.update(t, state, attitude_ref).torque  # eq. 55
+        return force_world, torque
+
+    def update(self, t: float, state: VehicleState, setpoint: Setpoint):
+        """:meth:`demand`, then the allocator's rotor commands for it."""
+        force_world, torque = self.demand(t, state, setpoint)
         wrench = body_wrench_demand(state.attitude, force_world, torque)  # eq. 43: R^T f0
         return self.allocator.allocate(wrench, up=up_direction("weight", state.attitude),
                                        method=self.settings.allocation_method)
@@ -138,7 +159,7 @@ def fly_in_process(airframe: Airframe, setpoints: list[Setpoint] | Callable[[flo
         t = k * period
         measured = simulator.measure()
         result = chain.update(t, measured.vehicle_state(), schedule(t))
-        _record(trace, t, measured, result, chain.last_reference)
+        trace.record(t, measured, result.commands, result.feasible, result.method, chain.last_reference)
         if k < steps:
             simulator.advance(result.commands, period)
     return trace
@@ -157,16 +178,3 @@ def _schedule(setpoints: list[Setpoint]) -> Callable[[float], Setpoint]:
         return active
 
     return at
-
-
-def _record(trace: Trace, t: float, state: SimulatorState, result, reference: AttitudeReference | None) -> None:
-    trace.time.append(t)
-    trace.position.append(state.position.copy())
-    trace.velocity.append(state.velocity.copy())
-    trace.attitude.append(state.attitude.copy())
-    trace.body_rate.append(state.body_rate.copy())
-    trace.rotor.append(state.rotor.copy())
-    trace.rotor_cmd.append(np.asarray(result.commands, dtype=float).copy())
-    trace.attitude_reference.append(np.asarray(reference.attitude if reference else state.attitude).copy())
-    trace.feasible.append(bool(result.feasible))
-    trace.method.append(str(result.method))

@@ -2,8 +2,9 @@
 
 What the node set does, minus DDS: each control period the simulator's odometry and rotor state
 go to the supervisor (:class:`~hexrotor_control.safety.supervisor.AllocationSupervisor`, the
-allocator node's core), the controllers answer the odometry (unless a fault silences or corrupts
-them), the supervisor answers with rotor commands, and its timer ticks at ``failsafe_rate``.
+allocator node's core), the controllers (:meth:`~hexrotor_sim.closed_loop.ControlChain.demand`)
+answer the odometry (unless a fault silences or corrupts them), the supervisor answers with rotor
+commands, and its timer ticks at ``failsafe_rate``.
 The supervisor's steady clock is the simulation time here. Faults (:class:`Faults`) reproduce the
 issue's fault table in-process; the system tests do the same with real processes.
 """
@@ -13,12 +14,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from hexrotor_control.allocation.settings import AllocatorSettings
-from hexrotor_control.control.laws import AttitudeReference, PositionReference
 from hexrotor_control.model.airframe import Airframe
 from hexrotor_control.safety.config import FailsafeConfig
 from hexrotor_control.safety.supervisor import AllocationSupervisor, Output
 
-from hexrotor_sim.closed_loop import ControlChain, LoopSettings, Setpoint
+from hexrotor_sim.closed_loop import ControlChain, LoopSettings, Setpoint, Trace
 from hexrotor_sim.dynamics import Simulator
 from hexrotor_sim.sim_config import SimulationConfig
 from hexrotor_sim.state import SimulatorState
@@ -39,21 +39,19 @@ class Faults:
 
 
 @dataclass
-class SupervisedTrace:
-    time: list[float] = field(default_factory=list)
-    position: list[np.ndarray] = field(default_factory=list)
-    velocity: list[np.ndarray] = field(default_factory=list)
-    body_rate: list[np.ndarray] = field(default_factory=list)
-    state: list[str] = field(default_factory=list)
-    on_ground: list[bool] = field(default_factory=list)
+class SupervisedTrace(Trace):
+    """A :class:`~hexrotor_sim.closed_loop.Trace` (rotor_cmd, feasible, method: the last published output's)
+    plus the supervisor's side."""
+
+    state: list[str] = field(default_factory=list)  # one per row
+    on_ground: list[bool] = field(default_factory=list)  # one per row
     outputs: list[tuple[float, Output]] = field(default_factory=list)  # (time published, output)
     transitions: list[tuple[float, str, str, str]] = field(default_factory=list)
     events: list[tuple[float, str]] = field(default_factory=list)
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {"time": np.asarray(self.time), "position": np.asarray(self.position),
-                "velocity": np.asarray(self.velocity), "body_rate": np.asarray(self.body_rate),
-                "on_ground": np.asarray(self.on_ground)}
+        """The rows as arrays (:meth:`Trace.arrays` and ``on_ground``)."""
+        return {**super().arrays(), "on_ground": np.asarray(self.on_ground)}
 
 
 def fly_supervised(airframe: Airframe, setpoint: Setpoint, duration: float, faults: Faults = Faults(),
@@ -62,8 +60,9 @@ def fly_supervised(airframe: Airframe, setpoint: Setpoint, duration: float, faul
                    loop: LoopSettings | None = None, failsafe_rate: float = 20.0, floor: float = 0.0,
                    delay_periods: int = 0) -> SupervisedTrace:
     """Fly a constant ``setpoint`` for ``duration`` s with the faults injected; the commands act
-    ``delay_periods`` control periods late (0: at once, as in lockstep; real time is about 1)."""
-    loop = loop or LoopSettings()
+    ``delay_periods`` control periods late (0: at once, as in lockstep; real time is about 1).
+    ``loop``'s slew and hoverable-attitude filter apply too; the default has neither."""
+    loop = loop or LoopSettings(attitude_reference="step", attitude_margin=None)  # no slew, no filter: as pinned
     settings = settings or AllocatorSettings()
     supervisor = AllocationSupervisor(airframe, settings, failsafe or FailsafeConfig(), floor=floor)
     simulator = Simulator(airframe, sim_config, initial)
@@ -73,10 +72,9 @@ def fly_supervised(airframe: Airframe, setpoint: Setpoint, duration: float, faul
     tick_period = 1.0 / failsafe_rate
     next_tick = 0.0
     commands = simulator.rotor_speeds
+    published: Output | None = None  # the last output (its commands are held)
     pending = [commands] * delay_periods
     frozen_stamp: int | None = None
-    position_reference = PositionReference(position=np.asarray(setpoint.position, dtype=float))
-    attitude_reference = AttitudeReference(attitude=np.asarray(setpoint.attitude, dtype=float))
     trace = SupervisedTrace()
     steps = int(round(duration * loop.control_rate))
     for k in range(steps + 1):
@@ -94,8 +92,7 @@ def fly_supervised(airframe: Airframe, setpoint: Setpoint, duration: float, faul
             outputs += supervisor.odometry(t, stamp, vehicle)
             alive = not (faults.controllers_dead <= t < faults.controllers_back)
             if alive:
-                result_force = chain.position_controller.update(t, vehicle, position_reference).force  # eq. 53
-                torque = chain.attitude_controller.update(t, vehicle, attitude_reference).torque  # eq. 55
+                result_force, torque = chain.demand(t, vehicle, setpoint)  # eq. 53, eq. 55
                 nan = faults.nan_wrench[0] <= t < faults.nan_wrench[1]
                 if not nan:  # a NaN wrench is rejected by the node's message boundary: nothing arrives
                     force_stamp = stamp + 1 if t >= faults.force_stamp_offset else stamp
@@ -106,16 +103,15 @@ def fly_supervised(airframe: Airframe, setpoint: Setpoint, duration: float, faul
             next_tick += tick_period
         for out in outputs:
             commands = out.commands
+            published = out
             trace.outputs.append((t, out))
         for tr in supervisor.transitions:
             trace.transitions.append((t, tr.source, tr.target, tr.reason))
         supervisor.transitions.clear()
         trace.events += [(t, e) for e in supervisor.events]
         supervisor.events.clear()
-        trace.time.append(t)
-        trace.position.append(measured.position.copy())
-        trace.velocity.append(measured.velocity.copy())
-        trace.body_rate.append(measured.body_rate.copy())
+        trace.record(t, measured, commands, published.feasible if published else False,
+                     published.method if published else "none", chain.last_reference)
         trace.state.append(supervisor.state)
         trace.on_ground.append(simulator.on_ground)
         if k < steps:
