@@ -5,9 +5,10 @@ twice in lockstep by the node set as separate processes over DDS: the odometry m
 identical sample for sample, and equal to the in-process chain (hexrotor_sim.closed_loop) to
 1e-9 — so the figures `make demo` prints are the figures the in-process tests pin (VIII.C too).
 Flown once more in real time, its step figures must match the lockstep ones within a band
-(zeta +-0.02, omega_n +-6 %, overshoot +-1 point): real time differs by scheduling — on a loaded
-2-core machine a late command is held one more period (seen: omega_n +1.3 % quiet, +3.4 % under
-`make test-load` in CI).
+(zeta +-0.02, omega_n +-6 %, overshoot +-1 point), the responses compared from their onsets: real
+time differs by scheduling — the clock runs before the chain's first answers (seen: the response
+0.35 s late on a busy machine, which a fit from t = 0 reads as zeta 0.52), and on a loaded 2-core
+machine a late command is held one more period (seen: omega_n +1.3 % quiet, +3.4 % under load).
 """
 from __future__ import annotations
 
@@ -49,15 +50,29 @@ def test_two_lockstep_runs_give_identical_odometry(ros_domain_id, lockstep_runs)
     np.testing.assert_array_equal(first["attitude"], second["attitude"])
 
 
+def onset(t: np.ndarray, y: np.ndarray, initial: float, target: float, share: float = 0.01) -> float:
+    """When the response has first covered ``share`` of the step (s)."""
+    return float(t[np.argmax(np.abs(y - initial) > share * abs(target - initial))])
+
+
 def test_real_time_metrics_match_lockstep(ros_domain_id, lockstep_runs, tmp_path) -> None:
     with open(tmp_path / "nodes.log", "wb") as log:
         realtime = fly_node_set(FLIGHT, f"/determinism{os.getpid()}_rt", log, mode="realtime")
     for axis in (0, 1):
         target = START[axis] + TRANSLATION_STEP[axis]
-        lock = step_axis(lockstep_runs[0]["time"], lockstep_runs[0]["position"][:, axis], START[axis], target)
-        real = step_axis(realtime["time"], realtime["position"][:, axis], START[axis], target)
-        print(f"axis {axis}: real time zeta {real.damping_ratio:.4f} omega_n {real.natural_frequency:.4f} overshoot "
-              f"{real.overshoot:.4f}; lockstep {lock.damping_ratio:.4f} {lock.natural_frequency:.4f} {lock.overshoot:.4f}")
+        t_lock, x_lock = lockstep_runs[0]["time"], lockstep_runs[0]["position"][:, axis]
+        t_real, x_real = realtime["time"], realtime["position"][:, axis]
+        # In real time the clock runs from the first sample, whether or not the chain answers yet: its
+        # start-up (slower on a loaded machine) delays the whole response. Compare the responses from
+        # their onsets; the delay itself is bounded.
+        delay = onset(t_real, x_real, START[axis], target) - onset(t_lock, x_lock, START[axis], target)
+        shift = max(0, int(np.searchsorted(t_real, delay - 1e-9)))  # whole samples, the time grid kept
+        lock = step_axis(t_lock, x_lock, START[axis], target)
+        real = step_axis(t_real[:t_real.size - shift], x_real[shift:], START[axis], target)
+        print(f"axis {axis}: real time (onset {delay * 1e3:+.0f} ms) zeta {real.damping_ratio:.4f} omega_n "
+              f"{real.natural_frequency:.4f} overshoot {real.overshoot:.4f}; lockstep {lock.damping_ratio:.4f} "
+              f"{lock.natural_frequency:.4f} {lock.overshoot:.4f}")
+        assert -0.05 <= delay <= 2.0
         assert abs(real.damping_ratio - lock.damping_ratio) <= 0.02
         assert abs(real.natural_frequency - lock.natural_frequency) <= 0.06 * lock.natural_frequency
         assert abs(real.overshoot - lock.overshoot) <= 0.01
