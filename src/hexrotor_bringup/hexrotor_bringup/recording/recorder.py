@@ -67,7 +67,9 @@ NOT_DISCOVERED = frozenset({"/rosout", "/parameter_events"})  # never picked up 
 NODE_NAME = "hexrotor_recorder"
 DISCOVERY_PERIOD = 1.0  # s
 NODE_WAIT = 15.0  # s: how long to wait for the node set before fetching whatever parameters are there
-PARAMETER_TIMEOUT = 5.0  # s per node for its parameter services to answer
+# s per node for its parameter services to be found and to answer (slow discovery, a busy node); the
+# recording goes on meanwhile
+PARAMETER_TIMEOUT = 20.0
 FINAL_PARAMETER_WAIT = 3.0  # s: at stop, how long an unfinished parameter fetch may still take
 SPIN_TIMEOUT = 0.05  # s
 
