@@ -6,6 +6,8 @@ times, both transient-local and acknowledged, in that order) before the simulato
 run begins at sim time 0 with the same inputs; in lockstep the run is then bit-for-bit repeatable.
 The simulator waits for every odometry reader (the chain, this runner and the recorder when asked
 for) before its first step, so the bag holds every sample.
+In lockstep the chain's watchdog timeouts are set to their largest (2 s): there a stall means the
+simulator waits, and a loaded machine must not trip a failsafe (it would change the flight).
 Live parameter changes are set through the parameter services when the odometry passes their time:
 in lockstep that moment depends on scheduling, so a plan with changes is repeatable only to a sample.
 """
@@ -44,6 +46,11 @@ from hexrotor_bringup.analysis.scenarios import START, attitude_step_target
 from hexrotor_bringup.processes import stop_process_groups
 
 CHAIN = ("position_controller", "attitude_controller", "allocator")
+# Lockstep: a stall of the (wall-clock) stream is the simulator waiting, not a vehicle fault; the
+# chain's watchdogs get their largest timeouts so a loaded machine does not trip a failsafe.
+LOCKSTEP_WATCHDOGS = ("position_controller:odom_timeout:=2.0", "attitude_controller:odom_timeout:=2.0",
+                      "allocator:odom_timeout:=2.0", "allocator:wrench_timeout:=2.0",
+                      "allocator:failsafe.progress_timeout:=2.0")
 CHAIN_ODOM_READERS = 3  # the two controllers and the allocator
 STOP_GRACE = 15.0  # s: a recorder finishing its file, a node flushing its log
 
@@ -142,7 +149,8 @@ def fly_plan(plan: NodeSetPlan, namespace: str, log, mode: str = "lockstep",
     pose_pub = node.create_publisher(PoseStamped, "setpoint/pose", SETPOINT_QOS)
     trajectory_pub = node.create_publisher(MultiDOFJointTrajectory, "setpoint/trajectory", SETPOINT_QOS)
     odom_readers = CHAIN_ODOM_READERS + 1 + (1 if recorder else 0)  # + this observer (+ the recorder)
-    params = [*plan.parameters, f"simulator:mode:={mode}", f"simulator:start_subscribers:={odom_readers}"]
+    params = [*plan.parameters, *(LOCKSTEP_WATCHDOGS if mode == "lockstep" else ()), f"simulator:mode:={mode}",
+              f"simulator:start_subscribers:={odom_readers}"]
     outcome = FlightOutcome(trace={})
     started: list[tuple[str, subprocess.Popen]] = []
     record = None
