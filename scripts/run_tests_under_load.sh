@@ -5,7 +5,6 @@
 set -uo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
-export HEXROTOR_UNDER_LOAD=1  # tests may widen a bound that only a saturated machine exceeds, saying why
 python3 scripts/cpu_load.py --seconds "${HEXROTOR_LOAD_SECONDS:-1800}" &
 load=$!
 trap 'kill "$load" 2>/dev/null; wait "$load" 2>/dev/null' EXIT

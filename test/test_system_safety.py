@@ -47,7 +47,6 @@ AIRFRAME = load_airframe(default_airframe_path())
 LEVEL = level_attitude(0.0, AIRFRAME)
 HOVER = np.array([0.0, 0.0, 2.0])
 MAX_TOUCHDOWN = 1.0  # m/s
-ROTOR_FAILURE_TOUCHDOWN_UNDER_LOAD = 4.0  # m/s: see test_a_rotor_failing_in_hover_is_detected_and_landed
 START_TIMEOUT = 60.0  # s: processes up, discovered, hovering
 SPEC = {spec.name: spec for spec in NODES}
 OVERRIDES = {
@@ -369,10 +368,7 @@ def test_a_rotor_failing_in_hover_is_detected_and_landed(flight, rotor: int) -> 
     figures = f.outcome(fault)
     report(f"rotor {rotor} failure", figures)
     assert f.ends_with(fault, ["hold", "land", "landed"]), f.states_since(fault)
-    # A known weakness: on a saturated machine (make test-load) the thrust-axis landing can stall into an
-    # open-loop descent and touch down hard (seen 2.4 and 3.4 m/s); quiet, it lands at about 0.5 m/s.
-    touchdown_bound = ROTOR_FAILURE_TOUCHDOWN_UNDER_LOAD if os.environ.get("HEXROTOR_UNDER_LOAD") else MAX_TOUCHDOWN
-    assert 0.0 < figures["touchdown_speed"] <= touchdown_bound, figures
+    assert 0.0 < figures["touchdown_speed"] <= MAX_TOUCHDOWN, figures
     assert figures["altitude_loss"] < 1.5 and figures["excursion"] < 1.5, figures  # from 2 m: never near the ground
 
 
