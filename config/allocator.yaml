@@ -46,8 +46,10 @@ allocator:
       position_frequency: 1.2            # fallback eq. 53: c, rad/s
       attitude_gain: 3.0                 # fallback eq. 58: e, 1/s (toward level at the current heading)
       rate_gain: 6.0                     # fallback eq. 55: d, 1/s
-      tilt_gain: 50.0                    # thrust-axis fallback: tilt stiffness, 1/s^2 (robust to 15 ms of delay)
-      tilt_rate_gain: 14.0               # thrust-axis fallback: tilt damping, 1/s
+      tilt_gain: 20.0                    # thrust-axis fallback: tilt stiffness, 1/s^2
+      tilt_rate_gain: 9.0                # thrust-axis fallback: tilt damping, 1/s
+      tilt_lookahead: 0.2                # s, [0, 0.5]: tilt controlled at the attitude predicted this far
+                                         # ahead (the spin while the motors lag); robust to 60 ms of delay
       rotor_detect: true                 # detect rotor failures on rotor_state
       rotor_detect_threshold: 0.15       # |measured - expected| > this share of the command range ...
       rotor_detect_time: 0.05            # s: ... this long -> the rotor has failed (latched)

@@ -78,6 +78,9 @@ class Record:
     odometry_stamps: list[int] = field(default_factory=list)  # ns, the simulator's sim time, parallel
     statuses: list[tuple[float, AllocationStatus]] = field(default_factory=list)
     rotor_cmd_times: list[float] = field(default_factory=list)
+    # (wall, sim-time age of each rotor_cmd as it arrives: the newest odometry stamp minus the odometry
+    # stamp the command answers, s) - the loop's delay in the simulator's time, as this observer sees it
+    rotor_cmd_ages: list[tuple[float, float]] = field(default_factory=list)
     simulator_status: list[DiagnosticStatus] = field(default_factory=list)
 
 
@@ -109,8 +112,7 @@ class Flight:
             n.create_subscription(WrenchStamped, "force_raw", self._on_force, STREAM_QOS)
         n.create_subscription(AllocationStatus, "allocation/status",
                               lambda m: self.record.statuses.append((time.monotonic(), m)), STATUS_QOS)
-        n.create_subscription(RotorCommand, "rotor_cmd",
-                              lambda m: self.record.rotor_cmd_times.append(time.monotonic()), STREAM_QOS)
+        n.create_subscription(RotorCommand, "rotor_cmd", self._on_rotor_cmd, STREAM_QOS)
         n.create_subscription(DiagnosticStatus, "simulator/status", self.record.simulator_status.append, STATUS_QOS)
         self.spin_until(lambda: self.hovering(), START_TIMEOUT, "the node set hovering under nominal allocation")
 
@@ -128,6 +130,12 @@ class Flight:
     def kill(self, name: str) -> None:
         os.killpg(self.procs[name].pid, signal.SIGKILL)
         self.procs[name].wait(timeout=10)
+
+    def _on_rotor_cmd(self, msg: RotorCommand) -> None:
+        now = time.monotonic()
+        self.record.rotor_cmd_times.append(now)
+        if self.record.odometry_stamps:
+            self.record.rotor_cmd_ages.append((now, (self.record.odometry_stamps[-1] - stamp_ns(msg.header.stamp)) * 1e-9))
 
     # -- the relay
     def _on_odom(self, msg: Odometry) -> None:
@@ -366,10 +374,14 @@ def test_a_rotor_failing_in_hover_is_detected_and_landed(flight, rotor: int) -> 
     f.spin_until(f.landed_and_still, 40.0, "reorient, hold, land")
     f.wait_state("landed")
     figures = f.outcome(fault)
+    landed = next(t for t, s in f.record.statuses if t >= fault and s.state == "landed")
+    figures["largest_command_age"] = max(age for t, age in f.record.rotor_cmd_ages if fault <= t < landed)
     report(f"rotor {rotor} failure", figures)
     assert f.ends_with(fault, ["hold", "land", "landed"]), f.states_since(fault)
     assert 0.0 < figures["touchdown_speed"] <= MAX_TOUCHDOWN, figures
-    assert figures["altitude_loss"] < 1.5 and figures["excursion"] < 1.5, figures  # from 2 m: never near the ground
+    # from 2 m: never near the ground; the excursion is the price of a tilt loop gentle enough for
+    # 60 ms of loop delay (docs/paper-notes.md, "Losing a rotor")
+    assert figures["altitude_loss"] < 1.5 and figures["excursion"] < 2.5, figures
 
 
 # ------------------------------------------------------------------------- bad setpoints and parameters

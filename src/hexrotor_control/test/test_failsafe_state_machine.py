@@ -135,7 +135,8 @@ def test_the_descent_ends_with_the_motors_off() -> None:
 def test_failsafe_config_is_validated_with_bounds() -> None:
     assert failsafe_config_from_params({}) == FailsafeConfig()
     for name, value in (("hold_time", -1.0), ("land_speed", 10.0), ("odometry_grace", 5.0),
-                        ("progress_timeout", 0.0), ("tilt_gain", float("nan")), ("rotor_detect", 1.0)):
+                        ("progress_timeout", 0.0), ("tilt_gain", float("nan")), ("tilt_lookahead", 0.6),
+                        ("rotor_detect", 1.0)):
         with pytest.raises(ValueError, match=f"failsafe.{name}"):
             failsafe_config_from_params({f"failsafe.{name}": value})
 

@@ -71,9 +71,10 @@ def test_a_short_fault_is_held_through_and_recovered(name, faults, states) -> No
     np.testing.assert_allclose(trace.position[-1], HOVER_AT, atol=0.05)  # back at the setpoint
 
 
-@pytest.mark.parametrize(("rotor", "delay"), [*((r, 0) for r in range(1, 7)), (1, 1), (3, 2), (5, 3)])
+@pytest.mark.parametrize(("rotor", "delay"), [*((r, 0) for r in range(1, 7)), (1, 1), (3, 4), (5, 12)])
 def test_any_single_rotor_failure_is_detected_and_landed_on_the_thrust_axis(rotor: int, delay: int) -> None:
-    """Every rotor; a few also with the commands acting 1-3 control periods (5-15 ms) late, as in real time."""
+    """Every rotor; a few also with the commands acting 1, 4 and 12 control periods (5, 20, 60 ms) late:
+    real time has about one, a loaded machine more."""
     # the default 5 s hold: the altitude lost while the vehicle reorients is all before the landing
     trace, result = fly(Faults(), 16.0, SimulationConfig(failures=(RotorFailure(rotor, FAULT),)), delay_periods=delay,
                         config=FailsafeConfig())
@@ -82,9 +83,20 @@ def test_any_single_rotor_failure_is_detected_and_landed_on_the_thrust_axis(roto
     assert f"rotor failure detected (rotor {rotor}:" in detected and "thrust axis" in detected
     assert result.first_failsafe < 0.15, result  # detection within 150 ms of the failure
     assert result.touchdown_speed <= MAX_TOUCHDOWN, result
-    assert result.altitude_loss < 1.5 and result.excursion < 1.0, result  # from 2 m: never near the ground
+    # from 2 m: never near the ground; the excursion is the price of a tilt loop that tolerates 60 ms
+    assert result.altitude_loss < 1.0 and result.excursion < 2.5, result
     print(f"rotor {rotor} (delay {delay}): detected after {result.first_failsafe:.3f} s, altitude loss {result.altitude_loss:.2f} m, "
           f"excursion {result.excursion:.2f} m, touchdown {result.touchdown_speed:.2f} m/s")
+
+
+def test_the_tilt_lookahead_is_what_tolerates_a_late_loop() -> None:
+    """60 ms of loop delay: landed slowly with the shipped lookahead, a crash without it (the vehicle
+    spins about its thrust axis while the motors lag; the tilt must be controlled where it will be)."""
+    failure = SimulationConfig(failures=(RotorFailure(1, FAULT),))
+    _, ahead = fly(Faults(), 10.0, failure, delay_periods=12)
+    _, now = fly(Faults(), 10.0, failure, delay_periods=12, config=FailsafeConfig(hold_time=1.0, tilt_lookahead=0.0))
+    assert ahead.touchdown_speed <= MAX_TOUCHDOWN and ahead.altitude_loss < 1.0, ahead
+    assert now.touchdown_speed > 2.0 * MAX_TOUCHDOWN, now
 
 
 def test_the_open_loop_descent_from_higher_up_still_touches_down_slowly() -> None:

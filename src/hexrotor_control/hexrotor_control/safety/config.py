@@ -36,8 +36,9 @@ class FailsafeConfig:
     attitude_gain: float = 3.0  # e, 1/s
     rate_gain: float = 6.0  # d, 1/s
     # thrust-axis fallback after a rotor failure: tilt of the thrust axis, PD per unit inertia
-    tilt_gain: float = 50.0  # 1/s^2
-    tilt_rate_gain: float = 14.0  # 1/s
+    tilt_gain: float = 20.0  # 1/s^2
+    tilt_rate_gain: float = 9.0  # 1/s
+    tilt_lookahead: float = 0.2  # s: the tilt is controlled at the attitude this far ahead (motor lag + latency)
     # rotor-failure detection: |measured - expected| above this share of the command range ...
     rotor_detect: bool = True
     rotor_detect_threshold: float = 0.15
@@ -71,6 +72,7 @@ _BOUNDS: dict[str, tuple[float, float, bool]] = {
     "rate_gain": (0.1, 30.0, False),
     "tilt_gain": (1.0, 400.0, False),
     "tilt_rate_gain": (1.0, 60.0, False),
+    "tilt_lookahead": (0.0, 0.5, False),
     "rotor_detect_threshold": (0.02, 1.0, False),
     "rotor_detect_time": (0.0, 1.0, False),
 }

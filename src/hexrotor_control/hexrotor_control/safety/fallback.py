@@ -6,7 +6,8 @@
 * Thrust axis (a rotor failed, :mod:`hexrotor_control.allocation.thrust_axis`): the same eq. 53
   force f; the body thrust axis a is tilted toward f (PD on the tilt a x R^T f/|f|, damping only
   the body rate across the axis) and the thrust is f . R a - an under-actuated multirotor, free
-  to spin about its thrust axis.
+  to spin about its thrust axis. R is the attitude predicted ``tilt_lookahead`` s ahead at the
+  measured body rate: the spin turns the body while the motors lag and the loop is late.
 * :class:`LandDetector`: landed when the landing reference is ``land_detect_gap`` below the
   vehicle and its speed stays below ``land_detect_speed`` for ``land_detect_time`` (the vehicle
   stopped though it is told to sink: it is on the ground).
@@ -19,6 +20,7 @@ from dataclasses import dataclass
 from typing import Iterable
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from hexrotor_control.allocation.allocator import Allocator
 from hexrotor_control.allocation.demand import body_wrench_demand, up_direction
@@ -142,9 +144,12 @@ class FallbackController:
     def _thrust_axis_command(self, state: VehicleState, force: np.ndarray) -> FallbackCommand:
         axis = self.axis
         c = self.config
-        thrust = max(float(force @ rotate_vector(state.attitude, axis)), 0.0)
-        direction = world_to_body(state.attitude, force / max(float(np.linalg.norm(force)), 1e-9))
         omega = np.asarray(state.angular_velocity, dtype=float)
+        # the attitude when these commands will have acted: the vehicle spins about its axis while
+        # the motors lag (and the loop is late), so the tilt is controlled tilt_lookahead s ahead
+        attitude = (Rotation.from_quat(state.attitude) * Rotation.from_rotvec(omega * c.tilt_lookahead)).as_quat()
+        thrust = max(float(force @ rotate_vector(attitude, axis)), 0.0)
+        direction = world_to_body(attitude, force / max(float(np.linalg.norm(force)), 1e-9))
         across = omega - (omega @ axis) * axis  # the spin about the thrust axis is left free
         J = self.airframe.inertia
         torque = np.cross(omega, J @ omega) + J @ (c.tilt_gain * np.cross(axis, direction) - c.tilt_rate_gain * across)
