@@ -33,7 +33,7 @@ from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint  # noqa: E402
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.fuzz]
 
 AIRFRAME = load_airframe(default_airframe_path())
 LEVEL = level_attitude(0.0, AIRFRAME)

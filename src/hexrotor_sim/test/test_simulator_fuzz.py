@@ -24,7 +24,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 
 from hexrotor_msgs.msg import RotorCommand  # noqa: E402
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.fuzz]
 
 AIRFRAME = load_airframe(default_airframe_path())
 numbers = st.one_of(st.floats(0.0, 900.0), st.floats(allow_nan=True, allow_infinity=True),
