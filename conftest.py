@@ -173,3 +173,14 @@ def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo) -> Itera
     outcome = yield
     report = outcome.get_result()
     setattr(item, f"rep_{report.when}", report)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """With pytest-xdist (``make test`` runs ``-n 2 --dist loadgroup``) every rclpy and system test
+    goes to one worker, one after another - they own DDS and real processes - while the unit tests
+    share the other worker."""
+    if not config.pluginmanager.hasplugin("xdist"):
+        return
+    for item in items:
+        if item.get_closest_marker("ros") or item.get_closest_marker("system"):
+            item.add_marker(pytest.mark.xdist_group("dds"))

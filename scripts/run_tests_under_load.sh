@@ -10,4 +10,4 @@ cd "$ROOT"
 python3 scripts/cpu_load.py --seconds "${HEXROTOR_LOAD_SECONDS:-1800}" &
 load=$!
 trap 'kill "$load" 2>/dev/null; wait "$load" 2>/dev/null' EXIT
-bash scripts/run_tests.sh -m "(ros or system) and not fuzz" "$@"
+HEXROTOR_TEST_WORKERS=0 bash scripts/run_tests.sh -m "(ros or system) and not fuzz" "$@"

@@ -216,3 +216,13 @@ def test_setpoint_quaternion_resolves_zero_scales_and_refuses_near_zero() -> Non
     for bad in ([1e-9, 0.0, 0.0, 0.0], [np.nan, 0.0, 0.0, 1.0], [np.inf, 0.0, 0.0, 0.0]):
         with pytest.raises(ValueError):
             setpoint_quaternion(bad)
+
+
+def test_rotation_matrices_equal_scipys() -> None:
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        q = rng.normal(size=4) * rng.uniform(0.5, 2.0)  # not unit: normalised by both
+        np.testing.assert_allclose(frames.rotation_matrix(q), Rotation.from_quat(q).as_matrix(), atol=1e-12)
+        v = rng.normal(size=3) * rng.uniform(0.0, 3.0)
+        np.testing.assert_allclose(frames.rotation_vector_matrix(v), Rotation.from_rotvec(v).as_matrix(), atol=1e-12)
+    np.testing.assert_array_equal(frames.rotation_vector_matrix(np.zeros(3)), np.eye(3))

@@ -161,6 +161,26 @@ def ros_to_paper_attitude(q_xyzw_enu: ArrayLike) -> np.ndarray:
     return xyzw_to_scalar_first(attitude_enu_to_ned(q_xyzw_enu))
 
 
+def rotation_matrix(q_xyzw: ArrayLike) -> np.ndarray:
+    """R(q), body -> world, of a (normalised here) x,y,z,w quaternion; the same matrix as
+    scipy's ``Rotation.from_quat(q).as_matrix()``, without its per-call overhead (a loop's hot path)."""
+    x, y, z, w = np.asarray(q_xyzw, dtype=float) / float(np.linalg.norm(q_xyzw))
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def rotation_vector_matrix(rotvec: ArrayLike) -> np.ndarray:
+    """The rotation by ``|rotvec|`` rad about ``rotvec`` (Rodrigues), as a matrix."""
+    v = np.asarray(rotvec, dtype=float)
+    angle = float(np.linalg.norm(v))
+    if angle < 1e-12:
+        return np.eye(3)
+    kx, ky, kz = v / angle
+    k = np.array([[0.0, -kz, ky], [kz, 0.0, -kx], [-ky, kx, 0.0]])
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+
+
 def rotate_vector(q_xyzw: ArrayLike, vector: ArrayLike) -> np.ndarray:
     """R(q) v: a body vector in world axes (q = x, y, z, w, body -> world)."""
     return Rotation.from_quat(q_xyzw).apply(np.asarray(vector, dtype=float))

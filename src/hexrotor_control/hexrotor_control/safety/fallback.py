@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from typing import Iterable
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from hexrotor_control.allocation.allocator import Allocator
 from hexrotor_control.allocation.demand import body_wrench_demand, up_direction
@@ -34,7 +33,7 @@ from hexrotor_control.control.laws import (
     PositionReference,
 )
 from hexrotor_control.model.airframe import Airframe
-from hexrotor_control.model.frames import rotate_vector, world_to_body
+from hexrotor_control.model.frames import rotate_vector, rotation_matrix, rotation_vector_matrix
 from hexrotor_control.model.geometry import level_attitude, level_yaw
 from hexrotor_control.model.state import VehicleState
 from hexrotor_control.safety.config import FailsafeConfig
@@ -147,9 +146,9 @@ class FallbackController:
         omega = np.asarray(state.angular_velocity, dtype=float)
         # the attitude when these commands will have acted: the vehicle spins about its axis while
         # the motors lag (and the loop is late), so the tilt is controlled tilt_lookahead s ahead
-        attitude = (Rotation.from_quat(state.attitude) * Rotation.from_rotvec(omega * c.tilt_lookahead)).as_quat()
-        thrust = max(float(force @ rotate_vector(attitude, axis)), 0.0)
-        direction = world_to_body(attitude, force / max(float(np.linalg.norm(force)), 1e-9))
+        ahead = rotation_matrix(state.attitude) @ rotation_vector_matrix(omega * c.tilt_lookahead)
+        thrust = max(float(force @ (ahead @ axis)), 0.0)
+        direction = ahead.T @ (force / max(float(np.linalg.norm(force)), 1e-9))
         across = omega - (omega @ axis) * axis  # the spin about the thrust axis is left free
         J = self.airframe.inertia
         torque = np.cross(omega, J @ omega) + J @ (c.tilt_gain * np.cross(axis, direction) - c.tilt_rate_gain * across)
