@@ -29,12 +29,17 @@ class GustModel:
         self._seed = config.seed
         self.reset()
 
+    @property
+    def active(self) -> bool:
+        """Any axis gusting (std > 0); a calm model never changes its velocity."""
+        return bool(np.any(self._std > 0.0))
+
     def reset(self) -> None:
         self._rng = np.random.default_rng(self._seed)
         self.velocity = np.zeros(3)
 
     def advance(self, dt: float) -> np.ndarray:
-        if np.any(self._std > 0.0):
+        if self.active:
             decay = np.exp(-dt / self._time_constant)
             self.velocity = decay * self.velocity + self._std * np.sqrt(1.0 - decay**2) * self._rng.standard_normal(3)
         return self.velocity
@@ -82,6 +87,7 @@ class FailureSchedule:
                 )
         self._failures = tuple(sorted(failures, key=lambda f: f.time))
         self._rotor_count = rotor_count
+        self.scheduled = bool(self._failures)  # any failure at all (else every mask is all False)
 
     def failed(self, time: float) -> np.ndarray:
         """Boolean mask (m,) of the rotors failed at ``time`` (s)."""

@@ -44,6 +44,7 @@ from hexrotor_control.model.frames import rotate_vector, world_to_body
 from hexrotor_control.model.geometry import level_attitude
 
 from hexrotor_sim.disturbances import FailureSchedule, GustModel, OdometryNoise
+from hexrotor_sim.rk4_kernel import rk4_step, rk4_steps
 from hexrotor_sim.sim_config import SimulationConfig
 from hexrotor_sim.state import ATTITUDE, BODY_RATE, RIGID_BODY_SIZE, VELOCITY, SimulatorState
 
@@ -86,10 +87,11 @@ class Simulator:
         self._wind = np.asarray(self.config.wind, dtype=float)
         self._external_force = np.asarray(self.config.external_force, dtype=float)
         self._external_torque = np.asarray(self.config.external_torque, dtype=float)
-        self._external_force_list = self._external_force.tolist()
-        self._inertia_list = self._inertia.tolist()
-        self._inertia_inv_list = self._inertia_inv.tolist()
+        self._drag = float(self.config.drag)
+        self._ground_enabled = bool(self.config.ground.enabled)
+        self._ground_height = float(self.config.ground.height)
         self._gust = GustModel(self.config.gust)
+        self._gusty = self._gust.active
         self._noise = OdometryNoise(self.config.noise)
         self._failures = FailureSchedule(self.config.failures, m)
         self.reset(state)
@@ -184,8 +186,15 @@ class Simulator:
         if not math.isfinite(duration) or duration < 0.0:
             raise ValueError(f"duration: must be finite and non-negative, got {duration}")
         steps = max(1, math.ceil(duration / self.config.dt - 1e-9)) if duration > 0.0 else 0
-        for _ in range(steps):
-            self.step(rotor_cmd, duration / steps)
+        if steps:
+            command = self._checked_command(rotor_cmd)
+            h = duration / steps
+            if self._failures.scheduled or self._gusty or (self._tau <= 0.0 and self._gyroscopic):
+                for _ in range(steps):  # what changes from step to step is handled here
+                    self._step(command, h)
+            else:
+                while steps:  # one compiled loop until the end or a ground contact
+                    steps -= self._steps(command, h, steps)
         return self.state
 
     def step(self, rotor_cmd: np.ndarray, dt: float | None = None) -> SimulatorState:
@@ -193,117 +202,79 @@ class Simulator:
         h = self.config.dt if dt is None else float(dt)
         if not math.isfinite(h) or h <= 0.0:
             raise ValueError(f"dt: must be positive and finite, got {h}")
-        command = self._clip_command(rotor_cmd)
-        c0 = self._rotor
-        if self._tau > 0.0:  # exact solution of the linear lag c' = (c_cmd - c)/tau over the step
-            c_half = command + (c0 - command) * math.exp(-0.5 * h / self._tau)
-            c_full = command + (c0 - command) * math.exp(-h / self._tau)
-            stages = [self._stage_input(c, (command - c) / self._tau) for c in (c0, c_half, c_full)]
-        else:
-            # tau = 0: the rotors jump; a jump of h_r is an angular impulse on the body,
-            # J dw = -dh_r (eq. 50 integrated over the jump: total angular momentum kept).
-            if self._gyroscopic and not self._variable_pitch:
-                self._rigid[BODY_RATE] -= self._inertia_inv @ (self._momentum_map @ (command - c0))
-            c_half = c_full = command
-            stages = [self._stage_input(command, np.zeros(self._rotor_count))] * 3
-        air = self._wind + self._gust.velocity  # held over the step
-        y = self._rigid
-        k1 = self._derivative(y, stages[0], air)
-        k2 = self._derivative(y + 0.5 * h * k1, stages[1], air)
-        k3 = self._derivative(y + 0.5 * h * k2, stages[1], air)
-        k4 = self._derivative(y + h * k3, stages[2], air)
-        y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        y[ATTITUDE] /= math.sqrt(y[6] * y[6] + y[7] * y[7] + y[8] * y[8] + y[9] * y[9])
-        self._rigid = y
-        self._rotor = c_full
-        self._command = command
-        self._time += h
-        self._gust.advance(h)
-        self._rotor_wrench = stages[2][0].copy()
-        self._applied_inputs = (stages[2], air, y[ATTITUDE].copy(), y[VELOCITY].copy())  # before contact
-        self._contact()
+        self._step(self._checked_command(rotor_cmd), h)
         return self.state
 
+    def _steps(self, command: np.ndarray, h: float, steps: int) -> int:
+        """Up to ``steps`` steps with a constant command and air (no failures, gusts or rotor jumps), in
+        one compiled call that stops at a ground contact; returns the steps done."""
+        f = self._forward
+        floor = self._ground_height if self._ground_enabled else -math.inf
+        done, y, c_full, wrench, constants = rk4_steps(  # compiled: hexrotor_sim/rk4_kernel.py
+            steps, self._rigid, self._rotor, command, h, self._tau, f.matrix, f.reaction, f.offset,
+            self._variable_pitch, self._momentum_map, self._gyroscopic, self._constant_momentum,
+            self._external_force, self._external_torque, self._drag, self._wind, self._mass, self._gravity,
+            self._inertia, self._inertia_inv, floor)
+        self._finish(y, c_full, command, wrench, constants, self._wind, h, done)
+        return done
+
+    def _step(self, checked: np.ndarray, h: float) -> None:
+        """One step with a checked, clipped command (the failures of the step's start time applied here)."""
+        command = self._with_failures(checked)
+        if self._tau <= 0.0 and self._gyroscopic and not self._variable_pitch:
+            # tau = 0: the rotors jump; a jump of h_r is an angular impulse on the body,
+            # J dw = -dh_r (eq. 50 integrated over the jump: total angular momentum kept).
+            self._rigid[BODY_RATE] -= self._inertia_inv @ (self._momentum_map @ (command - self._rotor))
+        air = self._wind + self._gust.velocity if self._gusty else self._wind  # held over the step
+        f = self._forward
+        y, c_full, wrench, constants = rk4_step(  # compiled: hexrotor_sim/rk4_kernel.py
+            self._rigid, self._rotor, command, h, self._tau, f.matrix, f.reaction, f.offset, self._variable_pitch,
+            self._momentum_map, self._gyroscopic, self._constant_momentum, self._external_force,
+            self._external_torque, self._drag, air, self._mass, self._gravity, self._inertia,
+            self._inertia_inv)
+        self._finish(y, c_full, command, wrench, constants, air, h, 1)
+        if self._gusty:
+            self._gust.advance(h)
+
+    def _finish(self, y: np.ndarray, rotor: np.ndarray, command: np.ndarray, wrench: np.ndarray,
+                constants: np.ndarray, air: np.ndarray, h: float, steps: int) -> None:
+        """Take the state after ``steps`` steps of ``h``; the ground contact after the last one."""
+        self._rigid = y
+        self._rotor = rotor
+        self._command = command
+        for _ in range(steps):
+            self._time += h  # summed step by step, as the failure times are compared with it
+        self._rotor_wrench = wrench
+        if self._ground_enabled and y[2] <= self._ground_height:
+            self._applied_inputs = ((wrench, constants), air, y.copy())  # before contact changes the state
+            self._contact()
+        else:
+            self._applied_inputs = ((wrench, constants), air, y)
+            self._on_ground = False
+
     # --------------------------------------------------------------- helpers
-    def _clip_command(self, rotor_cmd: np.ndarray) -> np.ndarray:
+    def _checked_command(self, rotor_cmd: np.ndarray) -> np.ndarray:
+        """The command as floats, checked (count, finite) and clipped to the command range."""
         command = np.asarray(rotor_cmd, dtype=float).reshape(-1)
         if command.size != self._rotor_count:
             raise ValueError(f"rotor_cmd: expected {self._rotor_count} commands, got {command.size}")
         if not np.all(np.isfinite(command)):
             raise ValueError("rotor_cmd: contains NaN or Inf")
-        command = np.clip(command, self._command_min, self._command_max)
+        return np.clip(command, self._command_min, self._command_max)
+
+    def _with_failures(self, command: np.ndarray) -> np.ndarray:
+        """A failed rotor gets the safe command; its speed decays with the lag."""
+        if not self._failures.scheduled:
+            return command
         failed = self._failures.failed(self._time)
-        if failed.any():  # a failed rotor gets the safe command; its speed decays with the lag
-            command = np.where(failed, self._safe, command)
-        return command
+        return np.where(failed, self._safe, command) if failed.any() else command
 
-    def _stage_input(self, rotor: np.ndarray, rotor_rate: np.ndarray) -> tuple[np.ndarray, list[float]]:
-        """Rotor wrench and the RK4-stage constants [f_b(3), t_b - h_r'(3), h_r(3)] as floats."""
-        wrench = self._forward.wrench(rotor)
-        torque = wrench[3:] + self._external_torque
-        if self._variable_pitch:
-            momentum = self._constant_momentum  # fixed speed: h_r' = 0
-        elif self._gyroscopic:
-            momentum = self._momentum_map @ rotor  # eq. 49
-            torque = torque - self._momentum_map @ rotor_rate  # eq. 50: J_r (v5' - v2', ...) reaction
-        else:
-            momentum = self._constant_momentum  # zero
-        return wrench, np.concatenate([wrench[:3], torque, momentum]).tolist()
-
-    def _derivative(self, y: np.ndarray, stage: tuple[np.ndarray, list[float]], air: np.ndarray) -> np.ndarray:
-        """d/dt (r, r', q, w) with the stage's rotor wrench; scalar Python (3-vectors: faster than numpy)."""
-        _, _, _, vx, vy, vz, x, qy, qz, w, wx, wy, wz = y.tolist()
-        fx, fy, fz, tx, ty, tz, hx, hy, hz = stage[1]
-        # R(q) f_b; 2/|q|^2 makes R exact for the not-quite-unit stage quaternions
-        s = 2.0 / (x * x + qy * qy + qz * qz + w * w)
-        ax = (1.0 - s * (qy * qy + qz * qz)) * fx + s * (x * qy - qz * w) * fy + s * (x * qz + qy * w) * fz
-        ay = s * (x * qy + qz * w) * fx + (1.0 - s * (x * x + qz * qz)) * fy + s * (qy * qz - x * w) * fz
-        az = s * (x * qz - qy * w) * fx + s * (qy * qz + x * w) * fy + (1.0 - s * (x * x + qy * qy)) * fz
-        ex, ey, ez = self._external_force_list
-        ax, ay, az = ax + ex, ay + ey, az + ez
-        drag = self.config.drag
-        if drag > 0.0:  # linear drag on the velocity relative to the air (not in the paper)
-            ax += drag * (air[0] - vx)
-            ay += drag * (air[1] - vy)
-            az += drag * (air[2] - vz)
-        inv_m = 1.0 / self._mass
-        # eq. 52 in ENU: m r'' = R f_b - m g e_z (the paper's eq. 52 is z-down, +m g e_z)
-        ax, ay, az = ax * inv_m, ay * inv_m, az * inv_m - self._gravity
-        # eq. 50: J w' = t_b - h_r' - w x (J w + h_r)   (eq. 48 when J_r = 0)
-        (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = self._inertia_list
-        lx = j00 * wx + j01 * wy + j02 * wz + hx
-        ly = j10 * wx + j11 * wy + j12 * wz + hy
-        lz = j20 * wx + j21 * wy + j22 * wz + hz
-        mx = tx - (wy * lz - wz * ly)
-        my = ty - (wz * lx - wx * lz)
-        mz = tz - (wx * ly - wy * lx)
-        (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = self._inertia_inv_list
-        return np.array(
-            [
-                vx,
-                vy,
-                vz,
-                ax,
-                ay,
-                az,
-                # eq. 71: q' = 1/2 q o (0, w), written for x, y, z, w
-                0.5 * (w * wx + qy * wz - qz * wy),
-                0.5 * (w * wy + qz * wx - x * wz),
-                0.5 * (w * wz + x * wy - qy * wx),
-                -0.5 * (x * wx + qy * wy + qz * wz),
-                i00 * mx + i01 * my + i02 * mz,
-                i10 * mx + i11 * my + i12 * mz,
-                i20 * mx + i21 * my + i22 * mz,
-            ]
-        )
-
-    def _disturbed_wrench(self, stage: tuple[np.ndarray, list[float]], air: np.ndarray, attitude: np.ndarray,
-                          velocity: np.ndarray) -> np.ndarray:
+    def _disturbed_wrench(self, stage: tuple[np.ndarray, np.ndarray], air: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Rotor wrench plus drag and the external force, in body axes (computed when asked for)."""
         wrench, constants = stage
-        torque = np.asarray(constants[3:6])
-        force_world = self._external_force + self.config.drag * (air - velocity)
-        return np.concatenate([wrench[:3] + world_to_body(attitude, force_world), torque])
+        torque = constants[3:6].copy()
+        force_world = self._external_force + self.config.drag * (air - y[VELOCITY])
+        return np.concatenate([wrench[:3] + world_to_body(y[ATTITUDE], force_world), torque])
 
     def _contact(self) -> None:
         """Ground plane (not in the paper): clamp, then rest or lift off (module docstring)."""
