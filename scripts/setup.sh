@@ -113,4 +113,8 @@ if [ "$(cat "$STAMP_DIR/build" 2>/dev/null)" != "$build_hash" ] || [ ! -f "$WS/i
   ) || die "colcon build failed (output above; full log in ros2_ws/log/)"
   echo "$build_hash" > "$STAMP_DIR/build"
 fi
+# ---- compiled kernels: filled into numba's on-disk cache once, so a node's first start is quick --
+if ! bash -c 'source "$1/ros2_ws/activate" >/dev/null 2>&1 && python3 -m hexrotor_sim.dynamics' _ "$ROOT"; then
+  die "compiling the simulator's RK4 kernel failed (see above)"
+fi
 say "ready — run: source ros2_ws/activate"

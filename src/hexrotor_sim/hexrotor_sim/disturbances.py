@@ -25,14 +25,20 @@ class GustModel:
 
     def __init__(self, config: GustConfig) -> None:
         self._std = np.asarray(config.std, dtype=float)
+        self.active = bool(np.any(self._std > 0.0))  # any axis gusting; a calm model never changes its velocity
         self._time_constant = config.time_constant
         self._seed = config.seed
         self.reset()
 
+
     @property
-    def active(self) -> bool:
-        """Any axis gusting (std > 0); a calm model never changes its velocity."""
-        return bool(np.any(self._std > 0.0))
+    def rng_state(self) -> dict:
+        """The random stream's position (to put back draws that were not used)."""
+        return self._rng.bit_generator.state
+
+    @rng_state.setter
+    def rng_state(self, state: dict) -> None:
+        self._rng.bit_generator.state = state
 
     def reset(self) -> None:
         self._rng = np.random.default_rng(self._seed)
@@ -43,6 +49,14 @@ class GustModel:
             decay = np.exp(-dt / self._time_constant)
             self.velocity = decay * self.velocity + self._std * np.sqrt(1.0 - decay**2) * self._rng.standard_normal(3)
         return self.velocity
+
+    def kicks(self, steps: int, dt: float) -> tuple[float, np.ndarray]:
+        """(a, kicks) for ``steps`` steps of ``dt``: step k advances g to a g + kicks[k] - the same values and
+        draws as ``steps`` calls of :meth:`advance` (one draw of steps x 3; zeros when calm)."""
+        if not self.active:
+            return 1.0, np.zeros((steps, 3))
+        decay = float(np.exp(-dt / self._time_constant))
+        return decay, self._std * np.sqrt(1.0 - decay**2) * self._rng.standard_normal((steps, 3))
 
 
 class OdometryNoise:

@@ -189,10 +189,11 @@ class Simulator:
         if steps:
             command = self._checked_command(rotor_cmd)
             h = duration / steps
-            if self._failures.scheduled or self._gusty or (self._tau <= 0.0 and self._gyroscopic):
-                for _ in range(steps):  # what changes from step to step is handled here
+            if (self._tau <= 0.0 and self._gyroscopic) or self._failure_starts_within(h, steps):
+                for _ in range(steps):  # what changes between steps is handled here
                     self._step(command, h)
             else:
+                command = self._with_failures(command)
                 while steps:  # one compiled loop until the end or a ground contact
                     steps -= self._steps(command, h, steps)
         return self.state
@@ -205,17 +206,32 @@ class Simulator:
         self._step(self._checked_command(rotor_cmd), h)
         return self.state
 
+    def _failure_starts_within(self, h: float, steps: int) -> bool:
+        """A rotor failure begins at one of the next ``steps`` step starts (so the command changes)."""
+        if not self._failures.scheduled:
+            return False
+        return bool(np.any(self._failures.failed(self._time) != self._failures.failed(self._time + (steps - 1) * h)))
+
     def _steps(self, command: np.ndarray, h: float, steps: int) -> int:
-        """Up to ``steps`` steps with a constant command and air (no failures, gusts or rotor jumps), in
-        one compiled call that stops at a ground contact; returns the steps done."""
+        """Up to ``steps`` steps with one command (no failure beginning, no rotor jump) in one compiled
+        call that stops at a ground contact; returns the steps done. The gusts' random draws for the
+        steps are made first, and made again for the steps flown if a contact cut the loop short."""
         f = self._forward
         floor = self._ground_height if self._ground_enabled else -math.inf
-        done, y, c_full, wrench, constants = rk4_steps(  # compiled: hexrotor_sim/rk4_kernel.py
+        gust = self._gust
+        before = (gust.velocity, gust.rng_state) if self._gusty else None
+        decay, kicks = gust.kicks(steps, h)
+        done, y, c_full, wrench, constants, air, velocity = rk4_steps(  # compiled: hexrotor_sim/rk4_kernel.py
             steps, self._rigid, self._rotor, command, h, self._tau, f.matrix, f.reaction, f.offset,
             self._variable_pitch, self._momentum_map, self._gyroscopic, self._constant_momentum,
-            self._external_force, self._external_torque, self._drag, self._wind, self._mass, self._gravity,
-            self._inertia, self._inertia_inv, floor)
-        self._finish(y, c_full, command, wrench, constants, self._wind, h, done)
+            self._external_force, self._external_torque, self._drag, self._wind, gust.velocity, decay, kicks,
+            self._mass, self._gravity, self._inertia, self._inertia_inv, floor)
+        if before is not None:
+            if done < steps:  # draw again exactly what the steps flown used
+                gust.velocity, gust.rng_state = before
+                gust.kicks(done, h)
+            gust.velocity = velocity
+        self._finish(y, c_full, command, wrench, constants, air, h, done)
         return done
 
     def _step(self, checked: np.ndarray, h: float) -> None:
@@ -292,3 +308,19 @@ class Simulator:
         else:
             self._rigid[5] = max(self._rigid[5], 0.0)
             self._on_ground = False
+
+
+def warm_up() -> None:
+    """Compile the RK4 kernels with the simulator's argument types into numba's on-disk cache (or load them
+    from it): ``make setup`` runs this, so a simulator's first start does not pay the compilation (~3 s)."""
+    from hexrotor_control.model.airframe import load_airframe
+    from hexrotor_control.model.params import default_airframe_path
+
+    simulator = Simulator(load_airframe(default_airframe_path()))
+    command = simulator.rotor_speeds
+    simulator.advance(command, 0.002)  # rk4_steps
+    simulator.step(command)  # rk4_step
+
+
+if __name__ == "__main__":
+    warm_up()

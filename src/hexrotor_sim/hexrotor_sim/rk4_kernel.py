@@ -154,19 +154,29 @@ def rk4_step(y: np.ndarray, rotor: np.ndarray, command: np.ndarray, h: float, ta
 def rk4_steps(steps: int, y: np.ndarray, rotor: np.ndarray, command: np.ndarray, h: float, tau: float,
               matrix: np.ndarray, reaction: np.ndarray, offset: np.ndarray, variable_pitch: bool,
               momentum_map: np.ndarray, gyroscopic: bool, constant_momentum: np.ndarray,
-              external_force: np.ndarray, external_torque: np.ndarray, drag: float, air: np.ndarray, mass: float,
-              gravity: float, inertia: np.ndarray, inertia_inv: np.ndarray,
-              floor: float) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Up to ``steps`` :func:`rk4_step` calls with the same command and air, stopping after the first step
-    that ends at or below ``floor`` (the ground; -inf: none): (steps done, y, rotor, wrench, constants)."""
+              external_force: np.ndarray, external_torque: np.ndarray, drag: float, wind: np.ndarray,
+              gust: np.ndarray, gust_decay: float, gust_kicks: np.ndarray, mass: float, gravity: float,
+              inertia: np.ndarray, inertia_inv: np.ndarray,
+              floor: float) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Up to ``steps`` :func:`rk4_step` calls with the same command, stopping after the first step that
+    ends at or below ``floor`` (the ground; -inf: none). Step k flies in the air wind + gust, the gust
+    then advancing as gust_decay * gust + gust_kicks[k] (the Ornstein-Uhlenbeck step of
+    :class:`~hexrotor_sim.disturbances.GustModel`). Returns (steps done, y, rotor, wrench, constants,
+    the last step's air, the gust after it)."""
     wrench = np.zeros(6)
     constants = np.zeros(9)
+    air = np.empty(3)
+    gust = gust.copy()
     done = 0
     while done < steps:
+        for i in range(3):
+            air[i] = wind[i] + gust[i]
         y, rotor, wrench, constants = rk4_step(y, rotor, command, h, tau, matrix, reaction, offset, variable_pitch,
                                                momentum_map, gyroscopic, constant_momentum, external_force,
                                                external_torque, drag, air, mass, gravity, inertia, inertia_inv)
+        for i in range(3):
+            gust[i] = gust_decay * gust[i] + gust_kicks[done, i]
         done += 1
         if y[2] <= floor:
             break
-    return done, y, rotor, wrench, constants
+    return done, y, rotor, wrench, constants, air, gust
