@@ -131,6 +131,13 @@ class Flight:
         os.killpg(self.procs[name].pid, signal.SIGKILL)
         self.procs[name].wait(timeout=10)
 
+    def stop(self) -> None:
+        """End this node set (its processes killed, the observer closed)."""
+        for name in list(self.procs):
+            if self.procs[name].poll() is None:
+                self.kill(name)
+        self.close()
+
     def _on_rotor_cmd(self, msg: RotorCommand) -> None:
         now = time.monotonic()
         self.record.rotor_cmd_times.append(now)
@@ -239,7 +246,9 @@ def flight(processes, rclpy_context, ros_namespace):
     flights: list[Flight] = []
 
     def make(extra: dict[str, dict[str, str]] | None = None, relay: bool = True) -> Flight:
-        flights.append(Flight(processes, rclpy_context, ros_namespace, extra, relay))
+        # each flight of a test in its own namespace (a test may fly again: see the rotor failure)
+        namespace = ros_namespace if not flights else f"{ros_namespace}_{len(flights)}"
+        flights.append(Flight(processes, rclpy_context, namespace, extra, relay))
         return flights[-1]
 
     yield make
@@ -348,40 +357,63 @@ def test_one_second_of_nan_force_is_held_and_recovered(flight) -> None:
 ROTOR_FAILURE_AT = 15.0  # s of simulated time (the simulator reads failures at start): hovering by then
 
 
+ATTEMPTS = 3  # flights, when the loaded machine made a failure a double fault (below)
+PREMISE_WINDOW = 1.0  # s before the failure: the allocator nominal throughout, or it was no failure *in hover*
+
+
 @pytest.mark.parametrize("rotor", [1, 3])
 def test_a_rotor_failing_in_hover_is_detected_and_landed(flight, rotor: int) -> None:
-    # the short hold: a vehicle that lost a rotor should not linger (a saturated machine's odometry
-    # stall during the hold is a second fault the open-loop descent does not fly well on the axis)
-    f = flight({"allocator": SHORT_HOLD["allocator"],
-                "simulator": {**SHORT_HOLD["simulator"], "simulation.failure_rotors": f"[{rotor}]",
-                              "simulation.failure_times": f"[{ROTOR_FAILURE_AT}]"}}, relay=False)
-    assert f.state() == "nominal"
-    def detected():
-        return next((s for t, s in f.record.statuses if "rotor failure detected" in s.reason), None)
-
-    # sim time runs behind wall time when a saturated machine makes the simulator miss ticks
-    f.spin_until(lambda: f.record.odometry_stamps and f.record.odometry_stamps[-1] >= ROTOR_FAILURE_AT * 1e9,
-                 ROTOR_FAILURE_AT * 10.0, "the simulation reaching the failure time")
-    f.spin_until(lambda: detected() is not None, 30.0, "the rotor failure detected")
-    status = detected()
+    # the short hold: a vehicle that lost a rotor should not linger. The premise is a rotor failing in
+    # nominal hover. A saturated machine can starve the allocator of odometry for 0.5 s at any moment
+    # (a failsafe episode of its own, recovered from); when that happens within PREMISE_WINDOW of the
+    # failure, the failure meets a vehicle already in a fallback - a double fault, not this test's case
+    # (CI saw one: a dead rotor flown on the full fallback until detection, 6.7 m away, 4.5 m/s). Such a
+    # flight is reported and flown again, at most ATTEMPTS times; the premise is checked on the
+    # allocator's own states, never on the outcome.
+    for attempt in range(1, ATTEMPTS + 1):
+        f, fault, (detected_at, status) = fly_rotor_failure(flight, rotor)
+        before = [s.state for t, s in f.record.statuses
+                  if fault - PREMISE_WINDOW <= t < detected_at and s.state != "nominal"]
+        if not before:
+            break
+        report(f"rotor {rotor} failure, attempt {attempt}: a double fault (the allocator in {sorted(set(before))} "
+               f"within {PREMISE_WINDOW} s of the failure): flying again", {})
+        f.stop()
+    else:
+        pytest.fail(f"every one of {ATTEMPTS} flights met the failure in a failsafe the machine caused")
     assert f"rotor failure detected (rotor {rotor}:" in status.reason and status.method == "thrust_axis", status
-    # the failure in wall time: when the simulator's odometry reached the failure's sim time (this
-    # observer may receive it after the allocator did, on a busy machine: wait for it)
-    f.spin_until(lambda: f.record.odometry_stamps and f.record.odometry_stamps[-1] >= ROTOR_FAILURE_AT * 1e9,
-                 30.0, "odometry of the failure time")
-    index = next(i for i, ns in enumerate(f.record.odometry_stamps) if ns >= ROTOR_FAILURE_AT * 1e9)
-    fault = f.record.odometry[index][0]
     f.spin_until(f.landed_and_still, 40.0, "reorient, hold, land")
     f.wait_state("landed")
     figures = f.outcome(fault)
     landed = next(t for t, s in f.record.statuses if t >= fault and s.state == "landed")
     figures["largest_command_age"] = max(age for t, age in f.record.rotor_cmd_ages if fault <= t < landed)
+    figures["attempt"] = attempt
     report(f"rotor {rotor} failure", figures)
     assert f.ends_with(fault, ["hold", "land", "landed"]), f.states_since(fault)
     assert 0.0 < figures["touchdown_speed"] <= MAX_TOUCHDOWN, figures
     # from 2 m: never near the ground; the excursion is the price of a tilt loop gentle enough for
     # 60 ms of loop delay (docs/paper-notes.md, "Losing a rotor")
     assert figures["altitude_loss"] < 1.5 and figures["excursion"] < 2.5, figures
+
+
+def fly_rotor_failure(flight, rotor: int):
+    """A node set hovering, rotor ``rotor`` failing at ROTOR_FAILURE_AT: (flight, the failure in wall time,
+    (when and which status first reported it))."""
+    f = flight({"allocator": SHORT_HOLD["allocator"],
+                "simulator": {**SHORT_HOLD["simulator"], "simulation.failure_rotors": f"[{rotor}]",
+                              "simulation.failure_times": f"[{ROTOR_FAILURE_AT}]"}}, relay=False)
+    assert f.state() == "nominal"
+
+    def detected():
+        return next(((t, s) for t, s in f.record.statuses if "rotor failure detected" in s.reason), None)
+
+    # sim time runs behind wall time when a saturated machine makes the simulator miss ticks
+    f.spin_until(lambda: f.record.odometry_stamps and f.record.odometry_stamps[-1] >= ROTOR_FAILURE_AT * 1e9,
+                 ROTOR_FAILURE_AT * 10.0, "the simulation reaching the failure time")
+    f.spin_until(lambda: detected() is not None, 30.0, "the rotor failure detected")
+    # the failure in wall time: when the simulator's odometry reached the failure's sim time
+    index = next(i for i, ns in enumerate(f.record.odometry_stamps) if ns >= ROTOR_FAILURE_AT * 1e9)
+    return f, f.record.odometry[index][0], detected()
 
 
 # ------------------------------------------------------------------------- bad setpoints and parameters
