@@ -270,7 +270,9 @@ def test_nothing_is_sent_until_inputs_are_fresh_and_stale_inputs_hold_descend_an
     r.spin_until(last_state("hold"), what="hold after the wrenches stop")
     status = r.statuses[-1]
     assert status.failsafe and status.method == "fallback", status
-    assert re.search(r"hold: force_cmd stale \d+\.\d\d s > 0\.5 s; torque_cmd stale", status.reason), status.reason
+    # both stopped together: the watchdog tick names both, or (when it falls between their last
+    # arrivals, which a loaded machine spreads apart) the one stale first
+    assert re.search(r"^hold: force_cmd stale \d+\.\d\d s > 0\.5 s(; torque_cmd stale|$)", status.reason), status.reason
     command = r.command_at(stamp_ns(status.header.stamp))
     np.testing.assert_allclose(command.values, hover, rtol=1e-3)  # at rest at the hold point: the hover commands
     assert stamp_ns(status.header.stamp) <= stamp[0]  # answers an odometry stamp (lockstep keeps stepping)
