@@ -161,7 +161,7 @@ def fly_plan(plan: NodeSetPlan, namespace: str, log, mode: str = "lockstep",
             started.append(("recorder", record))
         chain = _up(CHAIN, plan.airframe, params, namespace, log)
         started.append(("the controllers and allocator (hexrotor up)", chain))
-        _deliver_setpoints(plan, executor, pose_pub, trajectory_pub, started)
+        _deliver_setpoints(plan, executor, pose_pub, trajectory_pub, started, 2 + (1 if recorder else 0))
         simulator = _up(["simulator"], plan.airframe, params, namespace, log)
         started.append(("simulator", simulator))
         changes = sorted(plan.parameter_changes, key=lambda c: c.time)
@@ -211,17 +211,21 @@ def fly_plan(plan: NodeSetPlan, namespace: str, log, mode: str = "lockstep",
     return outcome
 
 
-def _deliver_setpoints(plan: NodeSetPlan, executor, pose_pub, trajectory_pub, started) -> None:
-    """The t = 0 pose, then the trajectory, each held (acknowledged) by both controllers before the next."""
-    _spin_until(executor, lambda: pose_pub.get_subscription_count() >= 2 and
-                trajectory_pub.get_subscription_count() >= 2, 60.0, "the controllers to subscribe", started)
+def _deliver_setpoints(plan: NodeSetPlan, executor, pose_pub, trajectory_pub, started, readers: int) -> None:
+    """The t = 0 pose, then the trajectory, each held (acknowledged) by every reader — both controllers
+    and the recorder, ``readers`` in all — before the next. Every reader subscribed first: a late-joining
+    transient-local reader gets both, in either order, and a recorder that logged the trajectory before
+    the pose would replay the pose as the newer setpoint."""
+    _spin_until(executor, lambda: pose_pub.get_subscription_count() >= readers and
+                trajectory_pub.get_subscription_count() >= readers, 60.0,
+                "the controllers (and the recorder) to subscribe to the setpoints", started)
     pose_pub.publish(pose_setpoint_to_msg(*plan.pose))
     if not pose_pub.wait_for_all_acked(Duration(seconds=60.0)):
-        raise RuntimeError("the controllers did not acknowledge the setpoint")
+        raise RuntimeError("the setpoint's readers did not acknowledge it")
     if plan.trajectory:
         trajectory_pub.publish(trajectory_to_msg(plan.trajectory_header_ns, list(plan.trajectory)))
         if not trajectory_pub.wait_for_all_acked(Duration(seconds=60.0)):
-            raise RuntimeError("the controllers did not acknowledge the trajectory")
+            raise RuntimeError("the trajectory's readers did not acknowledge it")
 
 
 def _set_parameter(node, executor, namespace: str, change: ParameterChange) -> str:

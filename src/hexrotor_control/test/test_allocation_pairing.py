@@ -16,6 +16,9 @@ from hexrotor_control.model.airframe import load_airframe
 from hexrotor_control.model.frames import world_to_body
 from hexrotor_control.model.geometry import level_attitude, reference_plane_normal
 from hexrotor_control.model.params import config_dir, default_airframe_path, read_params_file
+from hexrotor_control.model.state import VehicleState
+from hexrotor_control.safety.config import FailsafeConfig
+from hexrotor_control.safety.supervisor import AllocationSupervisor
 from scipy.spatial.transform import Rotation
 
 AIRFRAME = load_airframe(default_airframe_path())
@@ -177,3 +180,41 @@ def test_infeasibility_reason_says_what_was_traded() -> None:
     # up = None: the demanded force direction, as the allocator uses
     by_force = allocator.allocate(np.concatenate([-body, np.zeros(3)]), up=None)
     assert "traded force along up" in infeasibility_reason(by_force, None)
+
+
+def test_a_stream_running_behind_the_other_still_pairs() -> None:
+    """Delivered in batches, torque_cmd a few samples behind force_cmd: each stamp both answered pairs
+    (the latest force and the latest torque never carry the same stamp here)."""
+    pairing = WrenchPairing()
+    taken = []
+    for k in range(1, 21):
+        pairing.add_odometry(k, IDENTITY)
+        pairing.add_force(k, np.array([0.0, 0.0, float(k)]))
+        if k > 3:
+            pairing.add_torque(k - 3, np.array([float(k - 3), 0.0, 0.0]))
+        demand = pairing.take()
+        if demand is not None:
+            assert demand.world_force[2] == demand.torque[0] == demand.stamp_ns  # the same stamp's pair
+            taken.append(demand.stamp_ns)
+    assert taken == list(range(1, 18))
+
+
+def test_a_pair_whose_commands_left_the_history_is_not_taken() -> None:
+    pairing = WrenchPairing(command_history=2)
+    pairing.add_odometry(5, IDENTITY)
+    pairing.add_torque(1, np.zeros(3))
+    pairing.add_force(1, np.ones(3))  # ready: 1
+    for k in (2, 3):
+        pairing.add_force(k, np.ones(3))  # force 1 drops out of a history of 2
+    assert pairing.take() is None
+
+
+def test_a_waiting_supervisor_names_the_input_not_fresh_yet() -> None:
+    supervisor = AllocationSupervisor(AIRFRAME, AllocatorSettings(), FailsafeConfig())
+    assert "odometry" in supervisor.waiting_for(0.0)
+    hover = VehicleState(position=np.array([0.0, 0.0, 2.0]), attitude=LEVEL)
+    supervisor.odometry(0.0, 10, hover)
+    assert supervisor.waiting_for(0.01).startswith("force_cmd")
+    supervisor.wrench(0.01, "force_cmd", 10, np.array([0.0, 0.0, 49.0]))
+    supervisor.wrench(0.01, "torque_cmd", 10, np.zeros(3))
+    assert supervisor.state == "nominal" and supervisor.waiting_for(0.02) == ""

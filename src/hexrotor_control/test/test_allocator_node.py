@@ -181,7 +181,7 @@ def test_force_and_torque_are_paired_by_stamp(rig) -> None:
     r.send_force(s2)  # now both s2
     _, status = r.wait_answer(s2)
     np.testing.assert_allclose(wrench_of(status.demanded)[3:], [0.1, 0.0, 0.0])
-    r.send_torque(s1)  # late and older: latest force s2, torque s1 - no pair
+    r.send_torque(s1)  # late: pairs with force s1, but older than s2, allocated already
     r.send_force(s2)
     r.send_torque(s2)  # s2 again: not newer than the last allocated
     r.send(s3, LEVEL)

@@ -4,8 +4,9 @@ The recorded ``setpoint/pose`` and ``setpoint/trajectory`` messages and the odom
 in receive (log-time) order through the controllers' own
 :class:`~hexrotor_control.control.setpoints.SetpointTracker` (pure Python, no ROS), the way a
 controller node drives it: the newest setpoint received since the last odometry sample is
-applied just before that sample, a republished sample (same stamp, same state) changes nothing,
-and the reference is sampled at each odometry stamp. The semantics (hold before any setpoint,
+applied just before that sample (after the pose it arrived on top of: the node's
+:class:`~hexrotor_control.control.setpoints.SetpointInbox`), a republished sample (same stamp,
+same state) changes nothing, and the reference is sampled at each odometry stamp. The semantics (hold before any setpoint,
 "level, current yaw" for an all-zero quaternion, trajectory point i from ``header.stamp +
 time_from_start_i``, a zero header stamp meaning the latest odometry stamp at receipt, the
 newest setpoint wins) are therefore the tracker's, not a copy of them.
@@ -21,7 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from hexrotor_control.control.setpoints import SetpointTracker
+from hexrotor_control.control.setpoints import POSE, TRAJECTORY, SetpointInbox, SetpointTracker
 from hexrotor_control.model.airframe import Airframe
 from hexrotor_control.model.frames import rotate_vector
 from hexrotor_control.model.geometry import level_attitude, level_yaw, reference_plane_normal
@@ -80,22 +81,21 @@ def flight_trace(session: SessionData, airframe: Airframe) -> FlightTrace:
     tracker = SetpointTracker(normal)
     odom = session.odometry
     # (log time, order on ties: setpoints first, kind, payload)
-    events: list[tuple[int, int, str, object]] = [(int(s.log_ns), 0, "pose", s) for s in session.pose_setpoints]
-    events += [(int(m.log_ns), 0, "trajectory", m) for m in session.trajectories]
+    events: list[tuple[int, int, str, object]] = [(int(s.log_ns), 0, POSE, s) for s in session.pose_setpoints]
+    events += [(int(m.log_ns), 0, TRAJECTORY, m) for m in session.trajectories]
     events += [(int(odom.log_ns[i]), 1, "odom", i) for i in range(odom.stamp_ns.size)]
     events.sort(key=lambda e: (e[0], e[1]))
-    pending: tuple[str, object, int | None] | None = None  # newest setpoint since the last odometry
+    inbox = SetpointInbox()  # (message, latest odometry stamp at receipt) since the last odometry
     rows: dict[int, tuple[int, np.ndarray, np.ndarray, str]] = {}  # stamp -> (odom index, ref p, ref q, kind)
     last: tuple[int, int] | None = None  # (stamp, odometry index) of the last sample the tracker took
     for _, _, kind, payload in events:
         if kind != "odom":
-            pending = (kind, payload, tracker.last_stamp_ns)
+            inbox.put(kind, (payload, tracker.last_stamp_ns))
             continue
         i = int(payload)  # type: ignore[arg-type]
         stamp = int(odom.stamp_ns[i])
-        if pending is not None:
-            _apply(tracker, pending, stamp)
-            pending = None
+        for waiting_kind, (message, odometry_at_receipt) in inbox.take_all():
+            _apply(tracker, waiting_kind, message, odometry_at_receipt, stamp)
         if last is not None and last[0] == stamp and _same_sample(session, last[1], i):
             continue  # a republished sample: the node answers it again, the tracker is not fed
         tracker.odometry(stamp, _state(session, i))
@@ -116,9 +116,8 @@ def flight_trace(session: SessionData, airframe: Airframe) -> FlightTrace:
         hold_position=odom.position[first].copy(), hold_attitude=hold_attitude)
 
 
-def _apply(tracker: SetpointTracker, pending: tuple[str, object, int | None], stamp: int) -> None:
-    kind, message, odometry_at_receipt = pending
-    if kind == "pose":
+def _apply(tracker: SetpointTracker, kind: str, message: object, odometry_at_receipt: int | None, stamp: int) -> None:
+    if kind == POSE:
         assert isinstance(message, PoseSetpointMsg)
         tracker.set_pose(message.position, message.attitude)
         return

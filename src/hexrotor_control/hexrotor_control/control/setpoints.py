@@ -12,6 +12,8 @@
   applied to every attitude once it is resolved — a pose, the hold, every trajectory point — and
   may replace it; a replaced trajectory point's body-rate and body-acceleration feed-forward are
   zeroed (they belonged to the requested attitude). Replacements are counted and the last is kept.
+* :class:`SetpointInbox`: the setpoint messages that arrived since the last control period, as a
+  controller node coalesces them (and the offline replay of a recording, the same way).
 * :class:`AttitudeShaper`: ``reference.mode`` ``step`` (the raw setpoint, as in the paper) or
   ``slew`` (the setpoint flown as a feasibility-aware slew with Sec. VII feed-forward,
   :class:`~hexrotor_control.control.slew.AttitudeSlew`). Trajectory points are used as they are in
@@ -181,6 +183,38 @@ class SetpointTracker:
         if self._times and stamp_ns >= self._times[0]:
             return self._points[bisect.bisect_right(self._times, stamp_ns) - 1]
         return self._setpoint
+
+
+class SetpointInbox:
+    """Setpoint messages waiting for the next control period: the newest one (pose or trajectory)
+    and, when that is a trajectory that arrived on top of a pose not applied yet, that pose — applied
+    first, so it is the reference until the trajectory's first point is due (as if each had been
+    applied on arrival). Items are opaque: serialized bytes in a node, decoded messages in a replay."""
+
+    def __init__(self) -> None:
+        self.newest: tuple[str, Any] | None = None  # (POSE or TRAJECTORY, item)
+        self.pose_before: Any | None = None  # a pose under a newer trajectory
+
+    def put(self, kind: str, item: Any) -> None:
+        if kind == POSE:
+            self.pose_before = None
+        elif self.newest is not None and self.newest[0] == POSE:
+            self.pose_before = self.newest[1]
+        self.newest = (kind, item)
+
+    def take_pose_before(self) -> Any | None:
+        before, self.pose_before = self.pose_before, None
+        return before
+
+    def take_newest(self) -> tuple[str, Any] | None:
+        newest, self.newest = self.newest, None
+        return newest
+
+    def take_all(self) -> list[tuple[str, Any]]:
+        """Everything waiting, in the order to apply it."""
+        before = self.take_pose_before()
+        newest = self.take_newest()
+        return ([(POSE, before)] if before is not None else []) + ([newest] if newest is not None else [])
 
 
 _UNRESOLVED = AttitudeReference(attitude=np.array([0.0, 0.0, 0.0, 1.0]))  # placeholder until odometry

@@ -5,13 +5,14 @@ Thin: parameters, message conversions (``nodes.convert``), calls into
 the solve, the watchdogs, the failsafe state machine and its fallbacks), publishing and logging.
 
 Pairing: the controllers stamp force_cmd and torque_cmd with the odometry stamp they answer.
-When the latest force and the latest torque carry the same stamp s, newer than the last one
-allocated, the world force is rotated into body axes with the odometry of stamp s, allocated,
+When a force and a torque of the same stamp s have arrived (among each stream's last few), s newer
+than the last one allocated, the world force is rotated into body axes with the odometry of stamp s, allocated,
 and rotor_cmd + allocation/status are published stamped s - the lockstep simulator waits for
 exactly that stamp.
 
 Failsafes (docs/architecture.md, "Failsafes"): nothing is published until odometry and both
-controllers' outputs are fresh; a stale or non-progressing controller output -> ``hold`` with
+controllers' outputs are fresh (while waiting, a "still waiting" line every 5 s names what is
+not fresh yet); a stale or non-progressing controller output -> ``hold`` with
 the allocator's own fallback from odometry, then ``land`` at ``failsafe.land_speed``, then
 ``landed`` (the airframe's safe_command: motors off); stale odometry -> the last command for
 ``failsafe.odometry_grace``, then an open-loop ``descent``; a rotor failure (detected on
@@ -62,6 +63,7 @@ from hexrotor_msgs.msg import AllocationStatus, RotorCommand
 KEEPING = "keeping the last good one"
 EXACT_WARNING = ("allocation.method=exact: the plain eq. 43 inverse with commands CLIPPED to the limits - "
                  "a comparison mode that loses the vehicle when the wrench is infeasible (Sec. VIII.C)")
+WAITING_LOG_PERIOD = 5.0  # s between "still waiting" lines (which input is not fresh yet)
 FLOOR_PARAMETER = "envelope.fence.min"  # its z is the ground the open-loop descent aims for
 
 
@@ -88,6 +90,7 @@ class AllocatorNode(Node):
                                      STREAM_QOS)
         self.create_subscription(JointState, "rotor_state", self._on_rotor_state, STREAM_QOS)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._waiting_logged = steady_now()  # the first "still waiting" line after WAITING_LOG_PERIOD
         self._watchdog = self._make_watchdog()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         if self.settings.method == "exact":
@@ -123,7 +126,13 @@ class AllocatorNode(Node):
             self._publish(self.supervisor.rotor_state(steady_now(), *parsed))
 
     def _on_watchdog(self) -> None:
-        self._publish(self.supervisor.tick(steady_now()))
+        now = steady_now()
+        self._publish(self.supervisor.tick(now))
+        if now - self._waiting_logged >= WAITING_LOG_PERIOD:
+            waiting = self.supervisor.waiting_for(now)
+            if waiting:
+                self._waiting_logged = now
+                self.get_logger().info(f"still waiting, nothing sent: {waiting}")
 
     def _make_watchdog(self):
         return self.create_timer(1.0 / self.settings.failsafe_rate, self._on_watchdog, clock=self._steady)

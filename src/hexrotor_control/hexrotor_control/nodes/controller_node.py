@@ -50,7 +50,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from hexrotor_control.control.envelope import FlightEnvelope, envelope_from_params, limit_norm
 from hexrotor_control.control.parameters import ODOM_TIMEOUT_DEFAULT, check_parameter
-from hexrotor_control.control.setpoints import Reference, SetpointTracker
+from hexrotor_control.control.setpoints import POSE, TRAJECTORY, Reference, SetpointInbox, SetpointTracker
 from hexrotor_control.control.watchdog import ArrivalWatchdog, steady_now
 from hexrotor_control.model.geometry import reference_plane_normal
 from hexrotor_control.model.state import VehicleState
@@ -116,8 +116,7 @@ class ControllerNode(Node):
         self._steady = rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME)
         self._pending: Apply | None = None
         self._last_answer: tuple[int, VehicleState, WrenchStamped] | None = None  # stamp, odometry, output
-        self._setpoint_in: _RawSetpoint | None = None  # the newest setpoint message, not parsed yet
-        self._pose_before: _RawSetpoint | None = None  # a pose not parsed yet under a newer trajectory
+        self._inbox = SetpointInbox()  # setpoint messages (_RawSetpoint), not parsed yet
         self._trajectory_budget = _PointBudget(self.max_trajectory_points, steady_now())
         self._warned_at: dict[str, float] = {}
         self.setpoint_parses = 0  # setpoint messages parsed (at most one per control period)
@@ -173,7 +172,7 @@ class ControllerNode(Node):
 
     def _on_pose(self, raw: bytes) -> None:
         """Keep the newest message only; it is parsed at the next odometry sample (coalescing)."""
-        self._setpoint_in, self._pose_before = _RawSetpoint(POSE, raw), None
+        self._inbox.put(POSE, _RawSetpoint(POSE, raw))
 
     def _on_trajectory(self, raw: bytes) -> None:
         """Refuse an oversized trajectory unread; else keep it as the newest setpoint (coalescing)."""
@@ -181,10 +180,8 @@ class ControllerNode(Node):
         if points is None:
             self.trajectories_refused_unread += 1
             return
-        if self._setpoint_in is not None and self._setpoint_in.kind == POSE:
-            self._pose_before = self._setpoint_in  # in force until the trajectory's first point is due
-        self._setpoint_in = _RawSetpoint(TRAJECTORY, raw, points, self.tracker.last_stamp_ns,
-                                         self.get_clock().now().nanoseconds)
+        self._inbox.put(TRAJECTORY, _RawSetpoint(TRAJECTORY, raw, points, self.tracker.last_stamp_ns,
+                                                 self.get_clock().now().nanoseconds))
 
     def _trajectory_size(self, raw: bytes) -> int:
         """The point count of a serialized trajectory (an upper bound if its header is not plain CDR);
@@ -203,16 +200,16 @@ class ControllerNode(Node):
     def _apply_setpoint(self) -> None:
         """Parse and apply the newest setpoint message, if any (a trajectory once the budget allows);
         first the pose it arrived on top of, if that was not parsed yet."""
-        if self._pose_before is not None:
-            before, self._pose_before = self._pose_before, None
+        before = self._inbox.take_pose_before()
+        if before is not None:
             self.setpoint_parses += 1
             self._apply_pose(before.raw)
-        pending = self._setpoint_in
-        if pending is None:
+        if self._inbox.newest is None:
             return
+        pending: _RawSetpoint = self._inbox.newest[1]
         if pending.kind == TRAJECTORY and not self._trajectory_budget.take(pending.points, steady_now()):
             return  # over the parse budget: it waits (a newer setpoint replaces it)
-        self._setpoint_in = None
+        self._inbox.take_newest()
         self.setpoint_parses += 1
         if pending.kind == POSE:
             self._apply_pose(pending.raw)
@@ -368,9 +365,6 @@ class ControllerNode(Node):
 
 
 # ---------------------------------------------------------------- setpoint messages, unparsed
-POSE, TRAJECTORY = "pose", "trajectory"
-
-
 @dataclass(frozen=True)
 class _RawSetpoint:
     """A serialized setpoint waiting for the next control period; a trajectory also carries its

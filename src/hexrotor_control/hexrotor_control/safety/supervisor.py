@@ -39,7 +39,16 @@ from hexrotor_control.safety.config import FailsafeConfig
 from hexrotor_control.safety.descent import DescentPlan, plan_descent
 from hexrotor_control.safety.fallback import FallbackCommand, FallbackController
 from hexrotor_control.safety.rotor_monitor import RotorMonitor
-from hexrotor_control.safety.state_machine import DESCENT, HOLD, LAND, LANDED, NOMINAL, FailsafeStateMachine, Transition
+from hexrotor_control.safety.state_machine import (
+    DESCENT,
+    HOLD,
+    LAND,
+    LANDED,
+    NOMINAL,
+    WAITING,
+    FailsafeStateMachine,
+    Transition,
+)
 
 WRENCH_STREAMS = ("force_cmd", "torque_cmd")
 
@@ -117,6 +126,12 @@ class AllocationSupervisor:
     @property
     def state(self) -> str:
         return self.machine.state
+
+    def waiting_for(self, now: float) -> str:
+        """In ``waiting``: what is not fresh yet (odometry first); else empty."""
+        if self.machine.state != WAITING:
+            return ""
+        return self._odometry_problem(now) or self._command_problem(now)
 
     # ------------------------------------------------------------------ inputs
     def odometry(self, now: float, stamp_ns: int, state: VehicleState) -> list[Output]:
