@@ -47,7 +47,7 @@ def path(trace) -> list[str]:
      0.75),
 ])
 def test_a_fault_that_lasts_ends_in_a_slow_landing(name, faults, states, first_failsafe) -> None:
-    trace, result = fly(faults, 14.0)
+    trace, result = fly(faults, 18.0)  # the descent: motors off after the brake + 2 T_s + 1 s
     assert path(trace) == states, trace.transitions
     assert result.final_state == "landed"
     assert 0.2 < result.touchdown_speed <= MAX_TOUCHDOWN, result

@@ -7,7 +7,11 @@ floor z_f (the ground, as far as the vehicle knows):
 2. sink: thrust (1 - eps) m g along world up, eps = v_t^2 / (2 g h) for the height h left above
    the floor (v_t = ``descent_touchdown_speed``; eps within [EPS_MIN, EPS_MAX]): the vehicle
    reaches the floor at about v_t after T_s = sqrt(2 h / (eps g));
-3. over after T_b + DESCENT_MARGIN * T_s + 1 s (at most ``descent_max_time``): motors off.
+3. over after T_b + DESCENT_MARGIN * T_s + 1 s (at most ``descent_max_time``): motors off. The
+   margin is twice the sink: without odometry nothing tells the vehicle it is down, and a descent
+   interrupted on the way (its commands late on a starved machine, and the flight controller's own
+   hold arresting the sink meanwhile) arrives later than planned; motors off in the air would drop
+   it. The price: up to T_s + 1 s on the ground at (1 - eps) of the hover thrust.
 
 Zero torque throughout (the attitude stays where it was). The world force is turned into the
 body axes with the last known attitude. No rclpy.
@@ -24,7 +28,7 @@ from hexrotor_control.safety.config import FailsafeConfig
 
 EPS_MIN = 0.005  # thrust deficit share of the weight: at least this (it always sinks)
 EPS_MAX = 0.1  # and at most this
-DESCENT_MARGIN = 1.25  # the sinking phase is given this share more than planned before motors off
+DESCENT_MARGIN = 2.0  # the sinking phase is given this many times its planned time before motors off
 BRAKE_MIN_SPEED = 0.05  # m/s: slower than this is not braked
 
 
