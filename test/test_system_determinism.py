@@ -5,10 +5,12 @@ twice in lockstep by the node set as separate processes over DDS: the odometry m
 identical sample for sample, and equal to the in-process chain (hexrotor_sim.closed_loop) to
 1e-9 — so the figures `make demo` prints are the figures the in-process tests pin (VIII.C too).
 Flown once more in real time, its step figures must match the lockstep ones within a band
-(zeta +-0.02, omega_n +-6 %, overshoot +-1 point), the responses compared from their onsets: real
-time differs by scheduling — the clock runs before the chain's first answers (seen: the response
-0.35 s late on a busy machine, which a fit from t = 0 reads as zeta 0.52), and on a loaded 2-core
-machine a late command is held one more period (seen: omega_n +1.3 % quiet, +3.4 % under load).
+(zeta +-0.02, omega_n +-6 %, overshoot +-1 point). That flight holds the start for REAL_TIME_HOLD
+first and steps then, the response compared from that step: in real time the clock runs from the
+first sample whether or not the chain answers yet, and its first answers are late (seen: 40 ms behind
+lockstep 0.3 s into a step at t = 0, quiet; a fit then reads omega_n +5 %, +10 % on a loaded CI
+machine) — a start-up effect, not the loop's. What remains is scheduling: a late command held one
+more period.
 """
 from __future__ import annotations
 
@@ -17,11 +19,13 @@ import os
 import numpy as np
 import pytest
 from hexrotor_bringup.analysis.scenarios import START, TRANSLATION_STEP, attitude_step_target, step_axis
-from hexrotor_bringup.flight import Flight, fly_node_set
+from hexrotor_bringup.flight import Flight, NodeSetPlan, fly_node_set, fly_plan
+from hexrotor_bringup.reporting.steps import uniform_window
 from hexrotor_control.control.envelope import default_envelope
 from hexrotor_control.model.airframe import load_airframe
 from hexrotor_control.model.geometry import level_attitude
 from hexrotor_control.model.params import airframe_path
+from hexrotor_control.nodes.convert import TrajectoryPoint
 from hexrotor_sim.closed_loop import LoopSettings, Setpoint, fly_in_process
 from hexrotor_sim.sim_config import hover_state
 
@@ -31,6 +35,7 @@ pytestmark = pytest.mark.system
 
 FLIGHT = Flight("VIII.B (8 s)", "paper_hexrotor", TRANSLATION_STEP, False,
                 ("attitude_controller:reference.mode:=step",), 8.0)
+REAL_TIME_HOLD = 1.0  # s at the start before the real-time flight's step (module text)
 
 
 @pytest.fixture(scope="module")
@@ -50,29 +55,38 @@ def test_two_lockstep_runs_give_identical_odometry(ros_domain_id, lockstep_runs)
     np.testing.assert_array_equal(first["attitude"], second["attitude"])
 
 
-def onset(t: np.ndarray, y: np.ndarray, initial: float, target: float, share: float = 0.01) -> float:
-    """When the response has first covered ``share`` of the step (s)."""
-    return float(t[np.argmax(np.abs(y - initial) > share * abs(target - initial))])
+def held_then_stepped(flight: Flight, hold: float) -> NodeSetPlan:
+    """``flight`` with the start held for ``hold`` s and the step then: the step one trajectory point."""
+    plan = flight.plan()
+    position, attitude = plan.pose
+    stepped = TrajectoryPoint(0, position, np.zeros(3), np.zeros(3), attitude, np.zeros(3), np.zeros(3))
+    return NodeSetPlan(plan.label, plan.airframe, flight.duration + hold, (START.copy(), attitude),
+                       round(hold * 1e9), (stepped,),
+                       tuple(p.replace(f"simulator:duration:={flight.duration}",
+                                       f"simulator:duration:={flight.duration + hold}") for p in plan.parameters))
 
 
 def test_real_time_metrics_match_lockstep(ros_domain_id, lockstep_runs, tmp_path) -> None:
+    plan = held_then_stepped(FLIGHT, REAL_TIME_HOLD)
+    assert any(p == f"simulator:duration:={FLIGHT.duration + REAL_TIME_HOLD}" for p in plan.parameters)
     with open(tmp_path / "nodes.log", "wb") as log:
-        realtime = fly_node_set(FLIGHT, f"/determinism{os.getpid()}_rt", log, mode="realtime")
+        outcome = fly_plan(plan, f"/determinism{os.getpid()}_rt", log, mode="realtime")
+    assert outcome.node_failure is None, outcome.node_failure
+    realtime = outcome.trace
+    after = realtime["time"] >= REAL_TIME_HOLD - 1e-9
+    t_real = realtime["time"][after] - REAL_TIME_HOLD
     for axis in (0, 1):
         target = START[axis] + TRANSLATION_STEP[axis]
+        held = realtime["position"][~after, axis]
+        assert np.abs(held - START[axis]).max() <= 1e-3  # the start was held until the step
         t_lock, x_lock = lockstep_runs[0]["time"], lockstep_runs[0]["position"][:, axis]
-        t_real, x_real = realtime["time"], realtime["position"][:, axis]
-        # In real time the clock runs from the first sample, whether or not the chain answers yet: its
-        # start-up (slower on a loaded machine) delays the whole response. Compare the responses from
-        # their onsets; the delay itself is bounded.
-        delay = onset(t_real, x_real, START[axis], target) - onset(t_lock, x_lock, START[axis], target)
-        shift = max(0, int(np.searchsorted(t_real, delay - 1e-9)))  # whole samples, the time grid kept
         lock = step_axis(t_lock, x_lock, START[axis], target)
-        real = step_axis(t_real[:t_real.size - shift], x_real[shift:], START[axis], target)
-        print(f"axis {axis}: real time (onset {delay * 1e3:+.0f} ms) zeta {real.damping_ratio:.4f} omega_n "
-              f"{real.natural_frequency:.4f} overshoot {real.overshoot:.4f}; lockstep {lock.damping_ratio:.4f} "
-              f"{lock.natural_frequency:.4f} {lock.overshoot:.4f}")
-        assert -0.05 <= delay <= 2.0
+        # a loaded machine can drop real-time samples; the fit needs equal steps (as the report's)
+        t_uniform, x_uniform, _ = uniform_window(t_real, realtime["position"][after, axis])
+        real = step_axis(t_uniform, x_uniform, START[axis], target)
+        print(f"axis {axis}: real time zeta {real.damping_ratio:.4f} omega_n {real.natural_frequency:.4f} overshoot "
+              f"{real.overshoot:.4f}; lockstep {lock.damping_ratio:.4f} {lock.natural_frequency:.4f} "
+              f"{lock.overshoot:.4f}")
         assert abs(real.damping_ratio - lock.damping_ratio) <= 0.02
         assert abs(real.natural_frequency - lock.natural_frequency) <= 0.06 * lock.natural_frequency
         assert abs(real.overshoot - lock.overshoot) <= 0.01
