@@ -226,3 +226,14 @@ def test_rotation_matrices_equal_scipys() -> None:
         v = rng.normal(size=3) * rng.uniform(0.0, 3.0)
         np.testing.assert_allclose(frames.rotation_vector_matrix(v), Rotation.from_rotvec(v).as_matrix(), atol=1e-12)
     np.testing.assert_array_equal(frames.rotation_vector_matrix(np.zeros(3)), np.eye(3))
+
+
+def test_rotating_one_vector_equals_scipy_and_stacks_still_work() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        q, v = rng.normal(size=4) * rng.uniform(0.5, 2.0), rng.normal(size=3) * 10.0
+        np.testing.assert_allclose(frames.rotate_vector(q, v), Rotation.from_quat(q).apply(v), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(frames.world_to_body(q, v), Rotation.from_quat(q).inv().apply(v), rtol=0, atol=1e-12)
+    qs, vs = rng.normal(size=(5, 4)), rng.normal(size=(5, 3))
+    np.testing.assert_allclose(frames.rotate_vector(qs, vs), Rotation.from_quat(qs).apply(vs), atol=1e-12)
+    np.testing.assert_allclose(frames.world_to_body(qs[0], vs), Rotation.from_quat(qs[0]).inv().apply(vs), atol=1e-12)
