@@ -182,13 +182,19 @@ def rotation_vector_matrix(rotvec: ArrayLike) -> np.ndarray:
 
 
 def rotate_vector(q_xyzw: ArrayLike, vector: ArrayLike) -> np.ndarray:
-    """R(q) v: a body vector in world axes (q = x, y, z, w, body -> world)."""
-    return Rotation.from_quat(q_xyzw).apply(np.asarray(vector, dtype=float))
+    """R(q) v: a body vector in world axes (q = x, y, z, w, body -> world); stacks of either as scipy's."""
+    q, v = np.asarray(q_xyzw, dtype=float), np.asarray(vector, dtype=float)
+    if q.shape == (4,) and v.shape == (3,):  # one of each: the control loop's case, without scipy's overhead
+        return rotation_matrix(q) @ v
+    return Rotation.from_quat(q).apply(v)
 
 
 def world_to_body(q_xyzw: ArrayLike, vector: ArrayLike) -> np.ndarray:
-    """R(q)^T v: a world vector in body axes (q = x, y, z, w, body -> world)."""
-    return Rotation.from_quat(q_xyzw).inv().apply(np.asarray(vector, dtype=float))
+    """R(q)^T v: a world vector in body axes (q = x, y, z, w, body -> world); stacks of either as scipy's."""
+    q, v = np.asarray(q_xyzw, dtype=float), np.asarray(vector, dtype=float)
+    if q.shape == (4,) and v.shape == (3,):
+        return rotation_matrix(q).T @ v
+    return Rotation.from_quat(q).inv().apply(v)
 
 
 def wrap_angle(angle: float) -> float:
