@@ -1,13 +1,16 @@
 #!/usr/bin/env python3
-"""Benchmark: control-chain latency (odometry -> rotor_cmd) and achieved rate, real-time mode.
+"""Benchmark: control-chain latency (odometry -> rotor_cmd), answered share and CPU, real-time mode.
 
-The node set runs as separate processes (`hexrotor up`, real time, default control rate). An
-observer process subscribes to `odom` and `rotor_cmd`; the allocator stamps each rotor_cmd with
-the odometry stamp it answers, so latency = arrival of rotor_cmd(s) - arrival of odom(s), both
-on the observer's monotonic clock (the chain: simulator -> 2 controllers -> allocator, 2 DDS hops
-after the odometry). Baseline in the same run: one in-process DDS hop (publish -> callback of an
-Odometry in the observer), measured the same way; the ratios are the portable numbers.
-Writes docs/benchmarks/chain_latency.md.
+For each ``--rate``: the node set runs as separate processes (`hexrotor up`, real time, the
+simulator's ``control_rate`` set to the rate). An observer subscribes to `odom` and `rotor_cmd`;
+the allocator stamps each rotor_cmd with the odometry stamp it answers, so latency = arrival of
+rotor_cmd(s) - arrival of odom(s), both on the observer's monotonic clock (simulator -> 2
+controllers -> allocator: 2 DDS hops after the odometry). Baseline in the same run and at the same
+rate: a bare rclpy chain of the same topology (scripts/bare_chain_node.py: a source publishing
+Odometry from a steady timer -> two relays answering with WrenchStamped -> a joiner answering the
+pair with RotorCommand; the same QoS, messages and executor loop, no work), measured by the same
+observer the same way. The ratios to it are the portable numbers. CPU per process: user + system
+time over the window (/proc), as a share of one core. Writes docs/benchmarks/chain_latency.md.
 """
 from __future__ import annotations
 
@@ -20,6 +23,7 @@ import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import rclpy
@@ -38,36 +42,53 @@ def percentiles(values: list[float]) -> tuple[float, float, float]:
     return float(np.median(array)), float(np.percentile(array, 99)), float(array.max())
 
 
-def measure_baseline(node, executor, samples: int = 2000) -> list[float]:
-    """One in-process DDS hop: publish an Odometry, time until its callback runs."""
-    arrivals: dict[int, float] = {}
-    node.create_subscription(Odometry, "bench/baseline", lambda m: arrivals.setdefault(
-        stamp_ns(m.header.stamp), time.monotonic()), STREAM_QOS)
-    pub = node.create_publisher(Odometry, "bench/baseline", STREAM_QOS)
-    deadline = time.monotonic() + 10
-    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.01)
-    latencies = []
-    msg = Odometry()
-    for k in range(1, samples + 1):
-        msg.header.stamp.sec, msg.header.stamp.nanosec = 0, k
-        sent = time.monotonic()
-        pub.publish(msg)
-        until = time.monotonic() + 1.0
-        while k not in arrivals and time.monotonic() < until:
-            executor.spin_once(timeout_sec=0.001)
-        if k in arrivals:
-            latencies.append(arrivals[k] - sent)
-    return latencies
-
-
 NODE_SET_ARGS = ["-p", "simulator:start_hovering:=true", "-p", "simulator:simulation.initial_position:=[0.0,0.0,2.0]"]
+BARE_CHAIN = ROOT / "scripts" / "bare_chain_node.py"
 
 
-def start_node_set(ns: str) -> subprocess.Popen:
-    """`hexrotor up` in real time, hovering at 2 m, as its own process group."""
-    return subprocess.Popen(["hexrotor", "up", "--ns", ns, *NODE_SET_ARGS],
+def start_node_set(ns: str, rate: float) -> subprocess.Popen:
+    """`hexrotor up` in real time at ``rate``, hovering at 2 m, as its own process group."""
+    return subprocess.Popen(["hexrotor", "up", "--ns", ns, *NODE_SET_ARGS, "-p", f"simulator:control_rate:={rate:g}"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def start_bare_chain(ns: str, rate: float) -> subprocess.Popen:
+    """The bare chain's four processes in one new process group (a shell that waits for them)."""
+    ros = f"--ros-args -r __ns:={ns}"
+    script = (f"{sys.executable} {BARE_CHAIN} joiner {ros} & {sys.executable} {BARE_CHAIN} relay --output force_cmd {ros} & "
+              f"{sys.executable} {BARE_CHAIN} relay --output torque_cmd {ros} & sleep 1; "
+              f"{sys.executable} {BARE_CHAIN} source --rate {rate:g} {ros} & wait")
+    return subprocess.Popen(["bash", "-c", script], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+
+
+def group_cpu(pgid: int) -> dict[str, float]:
+    """CPU seconds (user + system) so far of each python process in process group ``pgid``, by name."""
+    ticks = os.sysconf("SC_CLK_TCK")
+    seconds: dict[str, float] = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            argv = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if int(fields[2]) != pgid or not argv or b"python" not in Path(argv[0].decode()).name.encode():
+            continue
+        name = _process_name([a.decode() for a in argv if a])
+        seconds[name] = seconds.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / ticks
+    return seconds
+
+
+def _process_name(argv: list[str]) -> str:
+    """A node's name from its command line: the executable or bare-chain role (+ relay output)."""
+    script = next((Path(a).name for a in argv[1:] if not a.startswith("-")), Path(argv[0]).name)
+    if script == BARE_CHAIN.name:
+        rest = argv[argv.index(next(a for a in argv if a.endswith(BARE_CHAIN.name))) + 1:]
+        role = rest[0] if rest else "?"
+        return f"{role} {rest[2]}" if role == "relay" and len(rest) > 2 else role
+    return script
 
 
 def create_observer(ns: str):
@@ -92,6 +113,7 @@ class ChainSample:
     cmd_rate: float
     produced_rate: float  # Hz the simulator produced, from the stamps
     answered: float  # share of the received odometry samples answered by a rotor_cmd
+    cpu: dict[str, float]  # share of one core, by process
 
 
 class ChainProbe:
@@ -107,68 +129,99 @@ class ChainProbe:
             stamp_ns(m.header.stamp), time.monotonic()), STREAM_QOS)
 
     def wait_for_commands(self, up: subprocess.Popen, timeout: float = 60.0) -> None:
+        self.odom_arrival.clear()
+        self.cmd_arrival.clear()
         deadline = time.monotonic() + timeout
         while len(self.cmd_arrival) < 50 and time.monotonic() < deadline:
             self.executor.spin_once(timeout_sec=0.05)
             if up.poll() is not None:
-                raise RuntimeError(f"hexrotor up exited with {up.returncode}")
+                raise RuntimeError(f"{up.args[0]} exited with {up.returncode}")
         if len(self.cmd_arrival) < 50:
-            raise RuntimeError(f"no rotor commands from the node set within {timeout:g} s")
+            raise RuntimeError(f"no rotor commands from {up.args[0]} within {timeout:g} s")
 
-    def measure(self, seconds: float) -> ChainSample:
+    def measure(self, seconds: float, pgid: int) -> ChainSample:
         self.odom_arrival.clear()
         self.cmd_arrival.clear()
+        cpu_before = group_cpu(pgid)
         start = time.monotonic()
         while time.monotonic() - start < seconds:
             self.executor.spin_once(timeout_sec=0.05)
         elapsed = time.monotonic() - start
+        cpu = {name: (used - cpu_before.get(name, 0.0)) / elapsed for name, used in group_cpu(pgid).items()}
         odom_arrival, cmd_arrival = self.odom_arrival, self.cmd_arrival
         stamps = sorted(set(odom_arrival) | set(cmd_arrival))
         period_ns = min(np.diff(stamps)) if len(stamps) > 1 else 1
         produced_rate = ((stamps[-1] - stamps[0]) / period_ns + 1) / elapsed  # samples the simulator made
         chain = [cmd_arrival[s] - odom_arrival[s] for s in cmd_arrival if s in odom_arrival]
         return ChainSample(chain, len(odom_arrival) / elapsed, len(cmd_arrival) / elapsed, produced_rate,
-                           len(chain) / max(1, len(odom_arrival)))
+                           len(chain) / max(1, len(odom_arrival)), cpu)
+
+
+def measure_chain(start: Callable[[str, float], subprocess.Popen], ns: str, rate: float, seconds: float,
+                  probe: ChainProbe) -> ChainSample:
+    chain = start(ns, rate)
+    try:
+        probe.wait_for_commands(chain)
+        probe.measure(1.0, chain.pid)  # settle: discovery bursts and start-up work out of the window
+        return probe.measure(seconds, chain.pid)
+    finally:
+        stop_process_groups([chain], grace=15.0)
+
+
+def rate_rows(rate: float, project: ChainSample, bare: ChainSample) -> list[str]:
+    p50, p99, pmax = percentiles(project.chain)
+    b50, b99, bmax = percentiles(bare.chain)
+    cpu = ", ".join(f"{name} {100 * share:.0f} %" for name, share in sorted(project.cpu.items()))
+    bare_cpu = ", ".join(f"{name} {100 * share:.0f} %" for name, share in sorted(bare.cpu.items()))
+    return [
+        f"| {rate:g} | project | {project.produced_rate:.1f} | {100 * project.answered:.2f} % | {p50:.3f} | {p99:.3f} "
+        f"| {pmax:.3f} | {p50 / b50:.2f}x | {p99 / b99:.2f}x | {cpu} |",
+        f"| {rate:g} | bare chain | {bare.produced_rate:.1f} | {100 * bare.answered:.2f} % | {b50:.3f} | {b99:.3f} "
+        f"| {bmax:.3f} | 1 | 1 | {bare_cpu} |",
+    ]
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--seconds", type=float, default=20.0, help="wall time measured (default 20)")
+    parser.add_argument("--rate", type=float, nargs="+", default=[200.0], metavar="HZ",
+                        help="control (odometry) rates to measure, Hz (default 200; e.g. --rate 200 400 500)")
+    parser.add_argument("--seconds", type=float, default=20.0, help="wall time measured per chain and rate (default 20)")
     parser.add_argument("--out", default=str(ROOT / "docs/benchmarks/chain_latency.md"))
     args = parser.parse_args()
+    if any(not 1.0 <= r <= 2000.0 for r in args.rate) or args.seconds <= 0:
+        parser.error("--rate: 1..2000 Hz; --seconds: positive")
     os.environ.setdefault("ROS_DOMAIN_ID", str(80 + os.getpid() % 20))
-    ns = "/bench"
-    up = start_node_set(ns)
-    node, executor = create_observer(ns)
-    probe = ChainProbe(node, executor)
+    node, executor = create_observer("/bench")
+    bare_node = rclpy.create_node("bench_observer", namespace="/bare")
+    executor.add_node(bare_node)
+    probe, bare_probe = ChainProbe(node, executor), ChainProbe(bare_node, executor)
+    rows: list[str] = []
     try:
-        probe.wait_for_commands(up)
-        sample = probe.measure(args.seconds)
-        chain, odom_rate, cmd_rate = sample.chain, sample.odom_rate, sample.cmd_rate
-        produced_rate, answered = sample.produced_rate, sample.answered
-        baseline = measure_baseline(node, executor)
+        for rate in args.rate:
+            project = measure_chain(start_node_set, "/bench", rate, args.seconds, probe)
+            bare = measure_chain(start_bare_chain, "/bare", rate, args.seconds, bare_probe)
+            rows += rate_rows(rate, project, bare)
     finally:
-        stop_process_groups([up], grace=15.0)
         node.destroy_node()
+        bare_node.destroy_node()
         rclpy.try_shutdown()
-    c50, c99, cmax = percentiles(chain)
-    b50, b99, bmax = percentiles(baseline)
+    rates = " ".join(f"{r:g}" for r in args.rate)
     lines = [
         "# Control-chain latency (odometry -> rotor_cmd), real-time mode",
         "",
-        f"Command: `python3 scripts/bench_chain_latency.py --seconds {args.seconds:g}` (after `source ros2_ws/activate`).",
-        "The node set runs as 4 processes (`hexrotor up`, real time); latency is measured on the observer's clock",
-        "from the arrival of odometry sample s to the arrival of the rotor_cmd stamped s.",
+        f"Command: `python3 scripts/bench_chain_latency.py --rate {rates} --seconds {args.seconds:g}` "
+        "(after `source ros2_ws/activate`).",
+        "The node set runs as 4 processes (`hexrotor up`, real time, the simulator at the rate); latency is measured",
+        "on an observer's clock from the arrival of odometry sample s to the arrival of the rotor_cmd stamped s.",
+        "Baseline, same run, same rate: a bare rclpy chain of the same topology (`scripts/bare_chain_node.py`:",
+        "a source -> two relays -> a joiner; same topics, messages, QoS and executor loop, no work).",
+        "Produced: odometry samples per wall second, from their stamps; answered: share of the odometry samples",
+        "the observer received that a rotor_cmd answered; CPU: user + system time over the window, per process,",
+        "as a share of one core. Ratios: project / bare chain of the same rate.",
         "",
-        "| measure | median ms | p99 ms | max ms | samples |",
-        "|---|---:|---:|---:|---:|",
-        f"| chain: odom -> 2 controllers -> allocator -> rotor_cmd | {c50:.3f} | {c99:.3f} | {cmax:.3f} | {len(chain)} |",
-        f"| baseline: one in-process DDS hop (same run) | {b50:.3f} | {b99:.3f} | {bmax:.3f} | {len(baseline)} |",
-        f"| ratio chain / baseline | {c50 / b50:.1f}x | {c99 / b99:.1f}x | | |",
-        "",
-        f"Achieved control rate (odometry samples the simulator produced per wall second, from their stamps):"
-        f" {produced_rate:.1f} Hz at a configured 200 Hz. Received by the observer: odometry {odom_rate:.1f} Hz,"
-        f" rotor_cmd {cmd_rate:.1f} Hz; of the odometry samples it received, {100 * answered:.1f} % were answered.",
+        "| rate Hz | chain | produced Hz | answered | p50 ms | p99 ms | max ms | p50 ratio | p99 ratio | CPU |",
+        "|---:|---|---:|---:|---:|---:|---:|---:|---:|---|",
+        *rows,
         "",
         machine_line(),
     ]

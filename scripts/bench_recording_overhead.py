@@ -56,7 +56,7 @@ def main() -> int:
     args = parser.parse_args()
     os.environ.setdefault("ROS_DOMAIN_ID", str(80 + os.getpid() % 20))
     work = Path(tempfile.mkdtemp(prefix="bench_recording_"))
-    up = start_node_set(NS)
+    up = start_node_set(NS, 200.0)
     node, executor = create_observer(NS)
     probe = ChainProbe(node, executor)
     without, with_recorder, recorder_cpu, written, recorded_time = [], [], 0.0, 0, 0.0
@@ -65,7 +65,7 @@ def main() -> int:
     try:
         probe.wait_for_commands(up)
         for k in range(args.repeats):
-            sample = probe.measure(args.seconds)
+            sample = probe.measure(args.seconds, up.pid)
             without += sample.chain
             rates["without"].append(sample.produced_rate)
             bag = work / f"bag{k}"
@@ -76,7 +76,7 @@ def main() -> int:
             spin_until(probe, lambda: "stored the parameters" in log_path.read_text()
                        and recorded_counts(bag).get(f"{NS}/odom", 0) > 0, 60.0, "the recorder to be recording")
             cpu_before = cpu_seconds(recorder.pid)
-            sample = probe.measure(args.seconds)
+            sample = probe.measure(args.seconds, up.pid)
             recorder_cpu += cpu_seconds(recorder.pid) - cpu_before
             with_recorder += sample.chain
             rates["with"].append(sample.produced_rate)

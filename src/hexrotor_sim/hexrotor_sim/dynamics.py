@@ -113,7 +113,7 @@ class Simulator:
         vector = state.to_vector()
         if vector.size != RIGID_BODY_SIZE + self._rotor_count:
             raise ValueError(f"state: expected {self._rotor_count} rotor states, got {vector.size - RIGID_BODY_SIZE}")
-        if not np.all(np.isfinite(vector)):
+        if not np.isfinite(vector).all():
             raise ValueError("state: contains NaN or Inf")
         norm = np.linalg.norm(vector[ATTITUDE])
         if norm < 1e-9:
@@ -274,7 +274,7 @@ class Simulator:
         command = np.asarray(rotor_cmd, dtype=float).reshape(-1)
         if command.size != self._rotor_count:
             raise ValueError(f"rotor_cmd: expected {self._rotor_count} commands, got {command.size}")
-        if not np.all(np.isfinite(command)):
+        if not np.isfinite(command).all():
             raise ValueError("rotor_cmd: contains NaN or Inf")
         return np.clip(command, self._command_min, self._command_max)
 

@@ -84,7 +84,7 @@ def cmd_airframe_info(args: argparse.Namespace) -> int:
 def cmd_allocate(args: argparse.Namespace) -> int:
     airframe, _ = resolve_airframe(args.airframe)
     values = [*args.force, *args.torque, *(args.up or [])]
-    if not np.all(np.isfinite(values)):
+    if not np.isfinite(values).all():
         raise InputError("--force/--torque/--up must be finite numbers")
     failed = []
     for number in args.failed or []:

@@ -229,7 +229,7 @@ def _xyzw(q: Any) -> np.ndarray:
 
 def _unit(q: np.ndarray) -> np.ndarray | None:
     norm = float(np.linalg.norm(q))
-    return q / norm if np.all(np.isfinite(q)) and abs(norm - 1.0) <= UNIT_TOLERANCE else None
+    return q / norm if np.isfinite(q).all() and abs(norm - 1.0) <= UNIT_TOLERANCE else None
 
 
 def _setpoint_attitude(q: np.ndarray) -> tuple[bool, np.ndarray | None]:
@@ -263,14 +263,14 @@ class _Collector:
         pose, twist = msg.pose.pose, msg.twist.twist
         q = _unit(_xyzw(pose.orientation))
         values = np.array([*_xyz(pose.position), *_xyz(twist.linear), *_xyz(twist.angular)])
-        if q is None or not np.all(np.isfinite(values)):
+        if q is None or not np.isfinite(values).all():
             return None
         return _ns(msg.header.stamp), log_ns, values[:3], q, values[3:6], values[6:]
 
     def _setpoint_pose(self, log_ns: int, msg: Any) -> PoseSetpointMsg | None:
         position = np.array(_xyz(msg.pose.position))
         accepted, attitude = _setpoint_attitude(_xyzw(msg.pose.orientation))
-        if not (accepted and _frame_ok(msg.header.frame_id) and np.all(np.isfinite(position))):
+        if not (accepted and _frame_ok(msg.header.frame_id) and np.isfinite(position).all()):
             return None
         return PoseSetpointMsg(log_ns, _ns(msg.header.stamp), position, attitude)
 
@@ -297,7 +297,7 @@ class _Collector:
                 acceleration=np.array(_xyz(acc.linear)) if acc else zero, attitude=attitude,
                 body_rate=np.array(_xyz(vel.angular)) if vel else zero,
                 body_acceleration=np.array(_xyz(acc.angular)) if acc else zero)
-            if not all(np.all(np.isfinite(v)) for v in (data.position, data.velocity, data.acceleration,
+            if not all(np.isfinite(v).all() for v in (data.position, data.velocity, data.acceleration,
                                                        data.body_rate, data.body_acceleration)):
                 return None
             points.append(data)

@@ -83,7 +83,7 @@ class Allocator:
         """
         started = time.perf_counter()
         demanded = np.asarray(wrench, dtype=float).reshape(-1)
-        if demanded.size != 6 or not np.all(np.isfinite(demanded)):
+        if demanded.size != 6 or not np.isfinite(demanded).all():
             raise ValueError("wrench: expected 6 finite numbers [fx fy fz tx ty tz]")
         if method not in METHOD_NAMES:
             raise ValueError(f"method: expected one of {', '.join(METHOD_NAMES)}; got {method!r}")

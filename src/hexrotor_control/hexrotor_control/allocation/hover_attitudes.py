@@ -66,7 +66,7 @@ def _as_attitudes(attitudes: np.ndarray) -> tuple[np.ndarray, bool]:
     q = np.asarray(attitudes, dtype=float)
     single = q.ndim == 1
     q = np.atleast_2d(q)
-    if q.shape[1] != 4 or not np.all(np.isfinite(q)):
+    if q.shape[1] != 4 or not np.isfinite(q).all():
         raise ValueError(f"attitudes: expected finite quaternions (x, y, z, w) of shape (4,) or (N, 4), got {q.shape}")
     return q, single
 

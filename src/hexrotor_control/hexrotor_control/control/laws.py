@@ -32,6 +32,7 @@ from hexrotor_control.control.envelope import FlightEnvelope
 from hexrotor_control.model.frames import (
     IDENTITY_XYZW,
     canonical_quaternion,
+    cross3,
     gravity_enu,
     normalize_quaternion,
     quat_conjugate,
@@ -57,7 +58,7 @@ def _zeros() -> np.ndarray:
 
 def _vec3(value: Any, name: str) -> np.ndarray:
     array = np.asarray(value, dtype=float).reshape(-1)
-    if array.size != 3 or not np.all(np.isfinite(array)):
+    if array.size != 3 or not np.isfinite(array).all():
         raise ValueError(f"{name}: expected 3 finite numbers, got {value!r}")
     return array
 
@@ -213,7 +214,7 @@ class AttitudeController:
 
     def __init__(self, inertia: np.ndarray, gains: AttitudeGains | None = None) -> None:
         inertia = np.asarray(inertia, dtype=float)
-        if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
+        if inertia.shape != (3, 3) or not np.isfinite(inertia).all():
             raise ValueError("inertia must be a finite 3x3 matrix")
         self.inertia = inertia
         self.gains = gains or AttitudeGains()
@@ -235,5 +236,5 @@ class AttitudeController:
         correction = e * q_m[:3]  # Fig. 11: omega_b^correction = e [q_m]_123, already body axes
         rate_reference = correction + omega_d + omega_d_dot / d  # eq. 58
         J = self.inertia
-        torque = np.cross(omega, J @ omega) + J @ (d * (rate_reference - omega))  # eq. 55, s(w) J w = w x J w
+        torque = cross3(omega, J @ omega) + J @ (d * (rate_reference - omega))  # eq. 55, s(w) J w = w x J w
         return TorqueCommand(torque=torque, rate_reference=rate_reference, mismatch=q_m)

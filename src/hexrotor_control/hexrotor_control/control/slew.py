@@ -31,7 +31,13 @@ from scipy.spatial.transform import Rotation
 
 from hexrotor_control.control.laws import AttitudeReference
 from hexrotor_control.control.parameters import validate_gain
-from hexrotor_control.model.frames import canonical_quaternion, normalize_quaternion, quat_conjugate, quat_multiply
+from hexrotor_control.model.frames import (
+    canonical_quaternion,
+    cross3,
+    normalize_quaternion,
+    quat_conjugate,
+    quat_multiply,
+)
 
 _EPS = 1e-12
 
@@ -145,16 +151,16 @@ def body_rates_from_rotation_vector(phi: np.ndarray, phi_dot: np.ndarray, phi_dd
     """
     theta = float(np.linalg.norm(phi))
     a, b, da, db = _jacobian_coefficients(theta)
-    cross_v = np.cross(phi, phi_dot)
-    omega = phi_dot - a * cross_v + b * np.cross(phi, cross_v)
+    cross_v = cross3(phi, phi_dot)
+    omega = phi_dot - a * cross_v + b * cross3(phi, cross_v)
     radial = float(phi @ phi_dot)  # theta theta'
     a_dot, b_dot = da * radial, db * radial
     omega_dot = (
         phi_ddot
         - a_dot * cross_v
-        - a * np.cross(phi, phi_ddot)
-        + b_dot * np.cross(phi, cross_v)
-        + b * (np.cross(phi_dot, cross_v) + np.cross(phi, np.cross(phi, phi_ddot)))
+        - a * cross3(phi, phi_ddot)
+        + b_dot * cross3(phi, cross_v)
+        + b * (cross3(phi_dot, cross_v) + cross3(phi, cross3(phi, phi_ddot)))
     )
     return omega, omega_dot
 

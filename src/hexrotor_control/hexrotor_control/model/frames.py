@@ -17,6 +17,8 @@ for x,y,z,w quaternions; everything else uses :class:`scipy.spatial.transform.Ro
 """
 from __future__ import annotations
 
+import math
+
 from typing import Any
 
 import numpy as np
@@ -81,11 +83,23 @@ def quat_multiply(p: ArrayLike, q: ArrayLike) -> np.ndarray:
     """
     p = np.asarray(p, dtype=float)
     q = np.asarray(q, dtype=float)
+    if p.shape == q.shape == (4,):  # one of each: the control loop's case, in scalars (numpy's overhead dominates)
+        px, py, pz, pw1 = p.tolist()
+        qx, qy, qz, qw1 = q.tolist()
+        return np.array([pw1 * qx + qw1 * px + py * qz - pz * qy, pw1 * qy + qw1 * py + pz * qx - px * qz,
+                         pw1 * qz + qw1 * pz + px * qy - py * qx, pw1 * qw1 - px * qx - py * qy - pz * qz])
     pv, pw = p[..., :3], p[..., 3:4]
     qv, qw = q[..., :3], q[..., 3:4]
     vector = pw * qv + qw * pv + np.cross(pv, qv)
     scalar = pw * qw - np.sum(pv * qv, axis=-1, keepdims=True)
     return np.concatenate([vector, scalar], axis=-1)
+
+
+def cross3(a: ArrayLike, b: ArrayLike) -> np.ndarray:
+    """``a x b`` of two 3-vectors, in scalars (``np.cross`` costs ~10 us a call in a loop's hot path)."""
+    ax, ay, az = np.asarray(a, dtype=float).tolist()
+    bx, by, bz = np.asarray(b, dtype=float).tolist()
+    return np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
 
 
 def quat_conjugate(q: ArrayLike) -> np.ndarray:
@@ -97,9 +111,9 @@ def quat_conjugate(q: ArrayLike) -> np.ndarray:
 def normalize_quaternion(q: ArrayLike, tol: float = 1e-3) -> np.ndarray:
     """Renormalize a nearly-unit quaternion; ValueError for NaN/Inf, zero or far-from-unit input."""
     q = np.asarray(q, dtype=float).reshape(-1)
-    if q.size != 4 or not np.all(np.isfinite(q)):
+    if q.size != 4 or not np.isfinite(q).all():
         raise ValueError(f"quaternion must be 4 finite numbers, got {q!r}")
-    norm = float(np.linalg.norm(q))
+    norm = math.sqrt(float(q @ q))
     if abs(norm - 1.0) > tol:
         raise ValueError(f"quaternion norm {norm:.6g} is not 1 (tolerance {tol})")
     return q / norm
@@ -111,7 +125,7 @@ def setpoint_quaternion(q: ArrayLike, tol: float = 1e-3) -> tuple[np.ndarray | N
     Scaled before the norm (the squares of 1e200 overflow, those of 1e-200 underflow); ValueError for
     NaN/Inf or a nearly-zero, not zero, quaternion."""
     q = np.asarray(q, dtype=float).reshape(-1)
-    if q.size != 4 or not np.all(np.isfinite(q)):
+    if q.size != 4 or not np.isfinite(q).all():
         raise ValueError("orientation contains NaN or Inf")
     scale = float(np.max(np.abs(q)))
     if scale == 0.0:
@@ -164,7 +178,9 @@ def ros_to_paper_attitude(q_xyzw_enu: ArrayLike) -> np.ndarray:
 def rotation_matrix(q_xyzw: ArrayLike) -> np.ndarray:
     """R(q), body -> world, of a (normalised here) x,y,z,w quaternion; the same matrix as
     scipy's ``Rotation.from_quat(q).as_matrix()``, without its per-call overhead (a loop's hot path)."""
-    x, y, z, w = np.asarray(q_xyzw, dtype=float) / float(np.linalg.norm(q_xyzw))
+    x, y, z, w = np.asarray(q_xyzw, dtype=float).tolist()
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
     return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])

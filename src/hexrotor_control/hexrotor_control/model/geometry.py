@@ -151,7 +151,7 @@ def characteristic_force_axes(axes_or_airframe: Any, tol: float = 1e-6) -> np.nd
     distinct directions must remain, in order of first appearance.
     """
     axes = np.asarray(getattr(axes_or_airframe, "axes", axes_or_airframe), dtype=float)
-    if axes.ndim != 2 or axes.shape[1] != 3 or not np.all(np.isfinite(axes)):
+    if axes.ndim != 2 or axes.shape[1] != 3 or not np.isfinite(axes).all():
         raise ValueError(f"rotor axes must be an (m, 3) array of finite numbers, got shape {axes.shape}")
     distinct: list[np.ndarray] = []
     for axis in axes:

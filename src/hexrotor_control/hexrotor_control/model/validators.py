@@ -57,7 +57,7 @@ def numbers(name: str, value: Any, length: int | None = None, *, broadcast: bool
     if not all(_is_number(item) for item in items):
         raise ParameterError(f"{name}: expected a list of numbers; got {value!r}")
     result = np.array([float(item) for item in items], dtype=float)
-    if not np.all(np.isfinite(result)):
+    if not np.isfinite(result).all():
         raise ParameterError(f"{name}: contains NaN or Inf; got {value!r}")
     if length is not None and result.size != length:
         raise ParameterError(f"{name}: expected {length} numbers, got {result.size}")

@@ -63,7 +63,7 @@ def fill_quaternion(target: Quaternion, q: np.ndarray) -> None:
 
 
 def _finite(name: str, values: np.ndarray) -> np.ndarray:
-    if not np.all(np.isfinite(values)):
+    if not np.isfinite(values).all():
         raise InvalidMessage(f"{name} contains NaN or Inf")
     return values
 
@@ -237,7 +237,7 @@ def rotor_command_from_msg(msg: RotorCommand, airframe: Airframe) -> tuple[int, 
     values = np.array(msg.values, dtype=float)
     if values.size != airframe.rotor_count:
         raise InvalidMessage(f"{values.size} values, but the airframe has {airframe.rotor_count} rotors")
-    if not np.all(np.isfinite(values)):
+    if not np.isfinite(values).all():
         raise InvalidMessage("values contain NaN or Inf")
     # outside the command range (1e-9 of the limits' size allowed for round-off): refused, never clipped
     low, high = airframe.command_min, airframe.command_max

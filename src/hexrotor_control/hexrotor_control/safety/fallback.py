@@ -33,7 +33,7 @@ from hexrotor_control.control.laws import (
     PositionReference,
 )
 from hexrotor_control.model.airframe import Airframe
-from hexrotor_control.model.frames import rotate_vector, rotation_matrix, rotation_vector_matrix
+from hexrotor_control.model.frames import cross3, rotate_vector, rotation_matrix, rotation_vector_matrix
 from hexrotor_control.model.geometry import level_attitude, level_yaw
 from hexrotor_control.model.state import VehicleState
 from hexrotor_control.safety.config import FailsafeConfig
@@ -151,7 +151,7 @@ class FallbackController:
         direction = ahead.T @ (force / max(float(np.linalg.norm(force)), 1e-9))
         across = omega - (omega @ axis) * axis  # the spin about the thrust axis is left free
         J = self.airframe.inertia
-        torque = np.cross(omega, J @ omega) + J @ (c.tilt_gain * np.cross(axis, direction) - c.tilt_rate_gain * across)
+        torque = cross3(omega, J @ omega) + J @ (c.tilt_gain * cross3(axis, direction) - c.tilt_rate_gain * across)
         commands = allocate_along_axis(self.allocator.model, self.failed, axis, thrust, torque, self._last)
         self._last = commands
         return FallbackCommand(commands, np.concatenate([axis * thrust, torque]), "thrust_axis")
