@@ -237,3 +237,15 @@ def test_rotating_one_vector_equals_scipy_and_stacks_still_work() -> None:
     qs, vs = rng.normal(size=(5, 4)), rng.normal(size=(5, 3))
     np.testing.assert_allclose(frames.rotate_vector(qs, vs), Rotation.from_quat(qs).apply(vs), atol=1e-12)
     np.testing.assert_allclose(frames.world_to_body(qs[0], vs), Rotation.from_quat(qs[0]).inv().apply(vs), atol=1e-12)
+
+
+def test_scalar_products_equal_numpys() -> None:
+    """The one-of-each fast paths (cross3, quat_multiply) equal the vectorised numpy forms."""
+    rng = np.random.default_rng(11)
+    for _ in range(500):
+        a, b = rng.normal(size=3) * 5.0, rng.normal(size=3) * 5.0
+        np.testing.assert_allclose(frames.cross3(a, b), np.cross(a, b), rtol=0, atol=1e-12)
+        p, q = rng.normal(size=4), rng.normal(size=4)  # not unit: the product is bilinear
+        stacked = frames.quat_multiply(p[None, :], q[None, :])[0]  # the (..., 4) path
+        np.testing.assert_allclose(frames.quat_multiply(p, q), stacked, rtol=0, atol=1e-12)
+    assert frames.quat_multiply([0.0, 0.0, 0.0, 1.0], [0.1, 0.2, 0.3, 0.9]).tolist() == [0.1, 0.2, 0.3, 0.9]

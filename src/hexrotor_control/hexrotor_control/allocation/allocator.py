@@ -92,18 +92,21 @@ class Allocator:
         if method in ("auto", "exact"):
             variable = EXACT.unconstrained(self.model, demanded, rotors)
             commands = self.model.full_commands(rotors, self.model.to_commands(variable, rotors.active))
-            feasible = self.model.within_limits(rotors, variable) and self.model.reproduces(commands, demanded)
+            achieved = self.model.wrench(commands)
+            feasible = self.model.within_limits(rotors, variable) and self.model.reproduces(commands, demanded, achieved)
             used = EXACT.name
             if method == "auto" and not feasible:
                 commands = PRIORITIZED.solve_from(self.model, demanded, up_vector, rotors, variable)
                 used = PRIORITIZED.name
-                feasible = self.model.reproduces(commands, demanded)
+                achieved = self.model.wrench(commands)
+                feasible = self.model.reproduces(commands, demanded, achieved)
         else:
             commands, used = SOLVERS[method].solve(self.model, demanded, up_vector, rotors), method
-            feasible = self.model.reproduces(commands, demanded)
+            achieved = self.model.wrench(commands)
+            feasible = self.model.reproduces(commands, demanded, achieved)
         return AllocationResult(
             commands=commands,
-            achieved_wrench=self.model.wrench(commands),
+            achieved_wrench=achieved,
             demanded_wrench=demanded,
             saturated=self._saturated(commands, rotors),
             feasible=feasible,

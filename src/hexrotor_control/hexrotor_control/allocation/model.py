@@ -92,8 +92,9 @@ class EffectivenessModel(ForwardModel):
 
     def within_limits(self, rotors: RotorSet, variable: np.ndarray) -> bool:
         tol = COMMAND_TOL * (rotors.upper - rotors.lower)
-        return bool(np.all(variable >= rotors.lower - tol) and np.all(variable <= rotors.upper + tol))
+        return bool((variable >= rotors.lower - tol).all() and (variable <= rotors.upper + tol).all())
 
-    def reproduces(self, commands: np.ndarray, wrench: np.ndarray) -> bool:
-        error = np.abs(self.wrench(commands) - wrench)
-        return bool(np.all(error <= WRENCH_TOL + 1e-9 * np.abs(wrench)))
+    def reproduces(self, commands: np.ndarray, wrench: np.ndarray, achieved: np.ndarray | None = None) -> bool:
+        """The commands' wrench (``achieved``, if computed already) is ``wrench`` within WRENCH_TOL."""
+        error = np.abs((self.wrench(commands) if achieved is None else achieved) - wrench)
+        return bool((error <= WRENCH_TOL + 1e-9 * np.abs(wrench)).all())
