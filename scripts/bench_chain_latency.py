@@ -62,33 +62,46 @@ def start_bare_chain(ns: str, rate: float) -> subprocess.Popen:
                             start_new_session=True)
 
 
-def group_cpu(pgid: int) -> dict[str, float]:
-    """CPU seconds (user + system) so far of each python process in process group ``pgid``, by name."""
+def tree_cpu(root: int) -> dict[str, float]:
+    """CPU seconds (user + system) so far of process ``root`` and its descendants, by name (the node
+    executables, the bare chain's roles; a launcher shell or ``hexrotor up`` itself is included)."""
     ticks = os.sysconf("SC_CLK_TCK")
-    seconds: dict[str, float] = {}
+    table: dict[int, tuple[int, float, list[str]]] = {}  # pid -> (parent, cpu s, argv)
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
             continue
         try:
             fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            argv = (entry / "cmdline").read_bytes().split(b"\0")
+            argv = [a.decode() for a in (entry / "cmdline").read_bytes().split(b"\0") if a]
         except OSError:
             continue
-        if int(fields[2]) != pgid or not argv or b"python" not in Path(argv[0].decode()).name.encode():
-            continue
-        name = _process_name([a.decode() for a in argv if a])
-        seconds[name] = seconds.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / ticks
+        table[int(entry.name)] = (int(fields[1]), (int(fields[11]) + int(fields[12])) / ticks, argv)
+    family, frontier = set(), [root]
+    while frontier:
+        pid = frontier.pop()
+        family.add(pid)
+        frontier += [child for child, (parent, _, _) in table.items() if parent == pid and child not in family]
+    seconds: dict[str, float] = {}
+    for pid in family & table.keys():
+        _, used, argv = table[pid]
+        if argv:
+            name = _process_name(argv)
+            seconds[name] = seconds.get(name, 0.0) + used
     return seconds
 
 
 def _process_name(argv: list[str]) -> str:
-    """A node's name from its command line: the executable or bare-chain role (+ relay output)."""
-    script = next((Path(a).name for a in argv[1:] if not a.startswith("-")), Path(argv[0]).name)
-    if script == BARE_CHAIN.name:
-        rest = argv[argv.index(next(a for a in argv if a.endswith(BARE_CHAIN.name))) + 1:]
+    """A process's name from its command line: the node executable, the bare chain's role (+ relay
+    output), ``hexrotor up``, or the program."""
+    if any(a.endswith(BARE_CHAIN.name) for a in argv):
+        rest = argv[[i for i, a in enumerate(argv) if a.endswith(BARE_CHAIN.name)][0] + 1:]
         role = rest[0] if rest else "?"
         return f"{role} {rest[2]}" if role == "relay" and len(rest) > 2 else role
-    return script
+    if "hexrotor_bringup.cli.main" in " ".join(argv[:3]):
+        return "hexrotor up"
+    if Path(argv[0]).name.startswith("python") and len(argv) > 1 and not argv[1].startswith("-"):
+        return Path(argv[1]).name
+    return Path(argv[0]).name
 
 
 def create_observer(ns: str):
@@ -139,15 +152,15 @@ class ChainProbe:
         if len(self.cmd_arrival) < 50:
             raise RuntimeError(f"no rotor commands from {up.args[0]} within {timeout:g} s")
 
-    def measure(self, seconds: float, pgid: int) -> ChainSample:
+    def measure(self, seconds: float, root: int) -> ChainSample:
         self.odom_arrival.clear()
         self.cmd_arrival.clear()
-        cpu_before = group_cpu(pgid)
+        cpu_before = tree_cpu(root)
         start = time.monotonic()
         while time.monotonic() - start < seconds:
             self.executor.spin_once(timeout_sec=0.05)
         elapsed = time.monotonic() - start
-        cpu = {name: (used - cpu_before.get(name, 0.0)) / elapsed for name, used in group_cpu(pgid).items()}
+        cpu = {name: (used - cpu_before.get(name, 0.0)) / elapsed for name, used in tree_cpu(root).items()}
         odom_arrival, cmd_arrival = self.odom_arrival, self.cmd_arrival
         stamps = sorted(set(odom_arrival) | set(cmd_arrival))
         period_ns = min(np.diff(stamps)) if len(stamps) > 1 else 1
@@ -171,8 +184,8 @@ def measure_chain(start: Callable[[str, float], subprocess.Popen], ns: str, rate
 def rate_rows(rate: float, project: ChainSample, bare: ChainSample) -> list[str]:
     p50, p99, pmax = percentiles(project.chain)
     b50, b99, bmax = percentiles(bare.chain)
-    cpu = ", ".join(f"{name} {100 * share:.0f} %" for name, share in sorted(project.cpu.items()))
-    bare_cpu = ", ".join(f"{name} {100 * share:.0f} %" for name, share in sorted(bare.cpu.items()))
+    cpu = ", ".join(f"{name} {100 * share:.0f} %" for name, share in sorted(project.cpu.items()) if share >= 0.005)
+    bare_cpu = ", ".join(f"{name} {100 * share:.0f} %" for name, share in sorted(bare.cpu.items()) if share >= 0.005)
     return [
         f"| {rate:g} | project | {project.produced_rate:.1f} | {100 * project.answered:.2f} % | {p50:.3f} | {p99:.3f} "
         f"| {pmax:.3f} | {p50 / b50:.2f}x | {p99 / b99:.2f}x | {cpu} |",
