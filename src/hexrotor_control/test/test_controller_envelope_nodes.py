@@ -325,7 +325,7 @@ def test_a_setpoint_flood_is_parsed_once_per_control_period(rclpy_context: Any) 
                 node._on_pose(raw)
             pose_time += time.perf_counter() - started
             stamp = T0 + (k + 1) * 5_000_000
-            node._on_odom(odom_to_msg(stamp, state()))
+            node._on_odom(serialize_message(odom_to_msg(stamp, state())))  # taken raw
             assert node._last_answer is not None and node._last_answer[0] == stamp  # answered
             assert node.setpoint_parses == k + 1  # one parse per control period, the newest pose
             assert node.tracker.sample(stamp).position.position[0] == pytest.approx(1.0 + 1e-4 * (10 * k + 9))

@@ -74,6 +74,12 @@ def odometry(draw) -> Odometry:
 
 
 @st.composite
+def odometry_bytes(draw) -> bytes:
+    """Odometry as the nodes take it (raw): serialized, or truncated / corrupted / random bytes."""
+    return mangle(draw, serialize_message(draw(odometry())))
+
+
+@st.composite
 def pose_bytes(draw) -> bytes:
     msg = PoseStamped()
     msg.header.stamp.sec, msg.header.stamp.nanosec = draw(stamps)
@@ -178,7 +184,7 @@ def check_torque(msg: WrenchStamped) -> None:
     assert np.all(np.isfinite(t)), t
 
 
-CONTROLLER_INPUTS = {"odom": odometry(), "setpoint/pose": pose_bytes(), "setpoint/trajectory": trajectory_bytes()}
+CONTROLLER_INPUTS = {"odom": odometry_bytes(), "setpoint/pose": pose_bytes(), "setpoint/trajectory": trajectory_bytes()}
 
 
 @pytest.mark.parametrize("topic", sorted(CONTROLLER_INPUTS))
@@ -197,7 +203,7 @@ def test_controller_subscribers_survive_fuzz_and_answer_within_the_envelope(rclp
     def feed(msg) -> None:
         callback(msg)  # nothing may escape
         before = len(out.messages)
-        node._on_odom(odom_to_msg(clock.next(), HOVERING))
+        node._on_odom(serialize_message(odom_to_msg(clock.next(), HOVERING)))
         assert len(out.messages) > before  # a valid odometry is always answered
         for answer in out.messages[before:]:
             check(answer)
@@ -208,7 +214,7 @@ def test_controller_subscribers_survive_fuzz_and_answer_within_the_envelope(rclp
         node.destroy_node()
 
 
-ALLOCATOR_INPUTS = {"odom": odometry(), "force_cmd": wrench(), "torque_cmd": wrench(), "rotor_state": joint_state()}
+ALLOCATOR_INPUTS = {"odom": odometry_bytes(), "force_cmd": wrench(), "torque_cmd": wrench(), "rotor_state": joint_state()}
 
 
 @pytest.mark.parametrize("topic", sorted(ALLOCATOR_INPUTS))
@@ -225,7 +231,7 @@ def test_allocator_subscribers_survive_fuzz_and_command_within_limits(rclpy_cont
 
     def valid_sample() -> None:
         stamp = clock.next()
-        node._on_odom(odom_to_msg(stamp, HOVERING))
+        node._on_odom(serialize_message(odom_to_msg(stamp, HOVERING)))
         node._on_wrench(wrench_to_msg(stamp, "odom", hover_force, np.zeros(3)), "force_cmd")
         node._on_wrench(wrench_to_msg(stamp, "base_link", np.zeros(3), np.zeros(3)), "torque_cmd")
 

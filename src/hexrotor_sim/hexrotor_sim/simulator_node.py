@@ -329,14 +329,16 @@ class SimulatorNode(Node):
         self._outputs = (clock, rotor_state_to_msg(stamp, self.airframe, self.simulator.rotor_speeds), applied, odom)
 
     def _publish_outputs(self) -> None:
-        """Clock first (sim-time nodes see the new time), odometry last (it triggers the chain)."""
+        """Clock first (sim-time nodes see the new time), then rotor_state (the allocator's rotor monitor
+        has it before the sample it answers), odometry (it triggers the chain), and the applied wrench,
+        which no node of the chain reads, after it."""
         clock, rotor_state, applied, odom = self._outputs
         if clock is not None:
             self._clock_pub.publish(clock)
         self._rotor_state_pub.publish(rotor_state)
-        self._wrench_pub.publish(applied)
         self._published_at = time.monotonic()
         self._odom_pub.publish(odom)
+        self._wrench_pub.publish(applied)
 
     def publish_status(self) -> None:
         if self._finished:

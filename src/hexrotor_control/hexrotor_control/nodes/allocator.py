@@ -44,7 +44,7 @@ from hexrotor_control.nodes.common import (
 from hexrotor_control.nodes.convert import (
     COMMAND_MODES,
     allocation_status_to_msg,
-    odom_from_msg,
+    odom_from_raw,
     rotor_command_to_msg,
     rotor_state_from_msg,
     stamp_ns,
@@ -84,7 +84,7 @@ class AllocatorNode(Node):
 
         self._rotor_pub = self.create_publisher(RotorCommand, "rotor_cmd", STREAM_QOS)
         self._status_pub = self.create_publisher(AllocationStatus, "allocation/status", STATUS_QOS)
-        self.create_subscription(Odometry, "odom", self._on_odom, STREAM_QOS)
+        self.create_subscription(Odometry, "odom", self._on_odom, STREAM_QOS, raw=True)  # read by nodes.cdr
         for topic in ("force_cmd", "torque_cmd"):
             self.create_subscription(WrenchStamped, topic, lambda msg, topic=topic: self._on_wrench(msg, topic),
                                      STREAM_QOS)
@@ -104,9 +104,9 @@ class AllocatorNode(Node):
         self._flush()
 
     # ------------------------------------------------------------------ inputs
-    def _on_odom(self, msg: Odometry) -> None:
+    def _on_odom(self, raw: bytes) -> None:
         s = self.settings
-        parsed = parse_or_reject(self, lambda: odom_from_msg(msg, s.world_frame, s.body_frame), "odom", KEEPING)
+        parsed = parse_or_reject(self, lambda: odom_from_raw(raw, s.world_frame, s.body_frame), "odom", KEEPING)
         if parsed is not None:
             self._publish(self.supervisor.odometry(steady_now(), *parsed))
 

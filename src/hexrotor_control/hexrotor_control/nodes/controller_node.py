@@ -45,7 +45,6 @@ import rclpy.clock
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from hexrotor_control.control.envelope import FlightEnvelope, envelope_from_params, limit_norm
@@ -67,7 +66,8 @@ from hexrotor_control.nodes.common import (
 from hexrotor_control.nodes.convert import (
     InvalidMessage,
     TrajectoryPoint,
-    odom_from_msg,
+    deserialize,
+    odom_from_raw,
     pose_setpoint_from_msg,
     quaternion,
     stamp_ns,
@@ -136,7 +136,7 @@ class ControllerNode(Node):
     def start(self) -> None:
         """Apply the declared parameters, subscribe the inputs, start the watchdog, take changes."""
         self.configure(self.parameters)()
-        self.create_subscription(Odometry, "odom", self._on_odom, STREAM_QOS)
+        self.create_subscription(Odometry, "odom", self._on_odom, STREAM_QOS, raw=True)
         self.create_subscription(PoseStamped, "setpoint/pose", self._on_pose, SETPOINT_QOS, raw=True)
         self.create_subscription(MultiDOFJointTrajectory, "setpoint/trajectory", self._on_trajectory, SETPOINT_QOS,
                                  raw=True)
@@ -147,9 +147,9 @@ class ControllerNode(Node):
                                f"{self.output.topic_name}")
 
     # -- inputs
-    def _on_odom(self, msg: Odometry) -> None:
+    def _on_odom(self, raw: bytes) -> None:
         self._apply_setpoint()  # the newest setpoint that arrived before this sample
-        parsed = parse_or_reject(self, lambda: odom_from_msg(msg), "odom", "no output for it")
+        parsed = parse_or_reject(self, lambda: odom_from_raw(raw), "odom", "no output for it")
         if parsed is None:
             return
         stamp, state = parsed
@@ -217,7 +217,7 @@ class ControllerNode(Node):
             self._apply_trajectory(pending)
 
     def _apply_pose(self, raw: bytes) -> None:
-        msg = parse_or_reject(self, lambda: _deserialize(raw, PoseStamped), "setpoint/pose", KEEPING_SETPOINT)
+        msg = parse_or_reject(self, lambda: deserialize(raw, PoseStamped), "setpoint/pose", KEEPING_SETPOINT)
         if msg is None:
             return
         setpoint = parse_or_reject(self, lambda: pose_setpoint_from_msg(msg), "setpoint/pose", KEEPING_SETPOINT)
@@ -237,7 +237,7 @@ class ControllerNode(Node):
 
     def _apply_trajectory(self, pending: _RawSetpoint) -> None:
         what = "setpoint/trajectory"
-        msg = parse_or_reject(self, lambda: _deserialize(pending.raw, MultiDOFJointTrajectory), what, KEEPING_SETPOINT)
+        msg = parse_or_reject(self, lambda: deserialize(pending.raw, MultiDOFJointTrajectory), what, KEEPING_SETPOINT)
         if msg is None:
             return
         points = parse_or_reject(self, lambda: self._trajectory_points(msg), what, KEEPING_SETPOINT)
@@ -419,13 +419,6 @@ def cdr_trajectory_point_count(raw: bytes, max_names: int) -> int | None:
     for _ in range(names):
         at = (at + 4 + u32(at) + 3) & ~3
     return u32(at)
-
-
-def _deserialize(raw: bytes, message_type: type) -> Any:
-    try:
-        return deserialize_message(raw, message_type)
-    except Exception as exc:  # noqa: BLE001 - rclpy raises its own error types for bad CDR
-        raise InvalidMessage(f"cannot be deserialized ({type(exc).__name__})") from None
 
 
 def _xyz(values: Any) -> str:

@@ -5,19 +5,20 @@ trajectory setpoints, ``hexrotor_msgs/RotorCommand``, ``hexrotor_msgs/Allocation
 simulator's ``rotor_state``, ``/clock`` and status. ``nav_msgs/Odometry`` follows REP-105: pose in ``odom`` (ENU),
 twist in the child frame ``base_link`` — so the linear velocity on the wire is body-axes and is
 rotated to world here. Quaternions on the wire and in the core are both x, y, z, w (body ->
-world): no reordering. Every ``*_from_msg`` validates (finite numbers, unit quaternion, frame
+world): no reordering. Odometry is read from its serialized bytes where the nodes take it raw (:mod:`.cdr`, the same checks). Every ``*_from_msg`` validates (finite numbers, unit quaternion, frame
 ids: an empty frame id means the expected one, any other is refused) and raises
 :class:`InvalidMessage` with a reason, which the node logs (rate-limited) and drops.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Quaternion, Transform, Twist, Vector3, WrenchStamped
 from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
@@ -25,6 +26,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 from hexrotor_control.model.airframe import Airframe
 from hexrotor_control.model.frames import normalize_quaternion, rotate_vector, setpoint_quaternion, world_to_body
 from hexrotor_control.model.state import VehicleState
+from hexrotor_control.nodes.cdr import OdometryFields, read_odometry
 from hexrotor_msgs.msg import AllocationStatus, RotorCommand
 
 WORLD_FRAME = "odom"
@@ -77,6 +79,14 @@ def unit_quaternion(name: str, q: np.ndarray) -> np.ndarray:
         raise InvalidMessage(f"{name} is not a unit quaternion (norm {float(np.linalg.norm(q)):.6g})") from None
 
 
+def deserialize(raw: bytes, message_type: type) -> Any:
+    """A serialized message of ``message_type``; :class:`InvalidMessage` if it cannot be read."""
+    try:
+        return deserialize_message(raw, message_type)
+    except Exception as exc:  # noqa: BLE001 - rclpy raises its own error types for bad CDR
+        raise InvalidMessage(f"cannot be deserialized ({type(exc).__name__})") from None
+
+
 def check_frame(name: str, frame: str, expected: str) -> None:
     """An empty frame id means ``expected``; any other frame is refused (no tf lookups here)."""
     if frame and frame != expected:
@@ -86,16 +96,36 @@ def check_frame(name: str, frame: str, expected: str) -> None:
 def odom_from_msg(msg: Odometry, world_frame: str = WORLD_FRAME, body_frame: str = BODY_FRAME,
                   ) -> tuple[int, VehicleState]:
     """(stamp_ns, validated state); linear velocity rotated from base_link (REP-105) to world."""
-    check_frame("odom", msg.header.frame_id, world_frame)
-    check_frame("odom child", msg.child_frame_id, body_frame)
-    position = _finite("odom position", np.array([msg.pose.pose.position.x, msg.pose.pose.position.y,
-                                                   msg.pose.pose.position.z]))
-    attitude = unit_quaternion("odom orientation", quaternion(msg.pose.pose.orientation))
-    velocity_body = _finite("odom linear velocity", vector(msg.twist.twist.linear))
-    rate = _finite("odom angular velocity", vector(msg.twist.twist.angular))
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    v, w = msg.twist.twist.linear, msg.twist.twist.angular
+    return _odometry(OdometryFields(stamp_ns(msg.header.stamp), msg.header.frame_id, msg.child_frame_id,
+                                    (p.x, p.y, p.z), (q.x, q.y, q.z, q.w), (v.x, v.y, v.z), (w.x, w.y, w.z)),
+                     world_frame, body_frame)
+
+
+def odom_from_raw(raw: bytes, world_frame: str = WORLD_FRAME, body_frame: str = BODY_FRAME,
+                  ) -> tuple[int, VehicleState]:
+    """:func:`odom_from_msg` of a serialized Odometry, read without deserializing it when it is
+    classic CDR (:func:`~hexrotor_control.nodes.cdr.read_odometry`); the same checks."""
+    try:
+        fields = read_odometry(raw)
+    except ValueError as exc:
+        raise InvalidMessage(str(exc)) from None
+    if fields is None:
+        return odom_from_msg(deserialize(raw, Odometry), world_frame, body_frame)
+    return _odometry(fields, world_frame, body_frame)
+
+
+def _odometry(fields: OdometryFields, world_frame: str, body_frame: str) -> tuple[int, VehicleState]:
+    check_frame("odom", fields.frame_id, world_frame)
+    check_frame("odom child", fields.child_frame_id, body_frame)
+    position = _finite("odom position", np.array(fields.position, dtype=float))
+    attitude = unit_quaternion("odom orientation", np.array(fields.orientation, dtype=float))
+    velocity_body = _finite("odom linear velocity", np.array(fields.linear, dtype=float))
+    rate = _finite("odom angular velocity", np.array(fields.angular, dtype=float))
     state = VehicleState(position=position, velocity=rotate_vector(attitude, velocity_body),
                          attitude=attitude, angular_velocity=rate)
-    return stamp_ns(msg.header.stamp), state
+    return fields.stamp_ns, state
 
 
 def odom_to_msg(ns: int, state: VehicleState, msg: Odometry | None = None) -> Odometry:
