@@ -196,8 +196,8 @@ def rate_rows(rate: float, project: ChainSample, bare: ChainSample) -> list[str]
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--rate", type=float, nargs="+", default=[200.0], metavar="HZ",
-                        help="control (odometry) rates to measure, Hz (default 200; e.g. --rate 200 400 500)")
+    parser.add_argument("--rate", type=float, nargs="+", default=[200.0, 400.0, 500.0], metavar="HZ",
+                        help="control (odometry) rates to measure, Hz (default 200 400 500)")
     parser.add_argument("--seconds", type=float, default=20.0, help="wall time measured per chain and rate (default 20)")
     parser.add_argument("--out", default=str(ROOT / "docs/benchmarks/chain_latency.md"))
     args = parser.parse_args()
