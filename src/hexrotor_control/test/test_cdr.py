@@ -1,13 +1,22 @@
-"""nodes.cdr reads a serialized Odometry as rclpy deserializes it; odom_from_raw checks as odom_from_msg."""
+"""nodes.cdr reads a serialized Odometry / WrenchStamped as rclpy deserializes it; the *_from_raw
+conversions check as the *_from_msg ones."""
 from __future__ import annotations
 
 import struct
 
 import numpy as np
 import pytest
+from geometry_msgs.msg import WrenchStamped
 from hexrotor_control.model.state import VehicleState
-from hexrotor_control.nodes.cdr import read_odometry
-from hexrotor_control.nodes.convert import InvalidMessage, odom_from_msg, odom_from_raw, odom_to_msg
+from hexrotor_control.nodes.cdr import read_odometry, read_wrench_stamped
+from hexrotor_control.nodes.convert import (
+    InvalidMessage,
+    odom_from_msg,
+    odom_from_raw,
+    odom_to_msg,
+    wrench_from_raw,
+    wrench_to_msg,
+)
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
@@ -77,3 +86,29 @@ def test_odom_from_raw_equals_odom_from_msg_and_checks_the_same() -> None:
     msg.pose.pose.orientation.w = float("nan")
     with pytest.raises(InvalidMessage, match="NaN"):
         odom_from_raw(serialize_message(msg))
+
+
+@settings(max_examples=200, deadline=None)
+@given(sec=st.integers(-2**31, 2**31 - 1), nanosec=st.integers(0, 999_999_999), frame=frames,
+       values=st.lists(finite, min_size=6, max_size=6))
+def test_read_wrench_stamped_equals_rclpys_deserialization(sec, nanosec, frame, values) -> None:
+    msg = WrenchStamped()
+    msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = sec, nanosec, frame
+    f, t = msg.wrench.force, msg.wrench.torque
+    f.x, f.y, f.z, t.x, t.y, t.z = values
+    fields = read_wrench_stamped(serialize_message(msg))
+    assert fields is not None and fields.stamp_ns == sec * 1_000_000_000 + nanosec and fields.frame_id == frame
+    assert list(fields.force + fields.torque) == values
+
+
+def test_wrench_from_raw_checks_as_wrench_from_msg() -> None:
+    msg = wrench_to_msg(5, "odom", np.array([1.0, 2.0, 3.0]), np.array([0.1, 0.2, 0.3]))
+    stamp, force, torque = wrench_from_raw(serialize_message(msg), "force_cmd", "odom")
+    assert stamp == 5 and force.tolist() == [1.0, 2.0, 3.0] and torque.tolist() == [0.1, 0.2, 0.3]
+    with pytest.raises(InvalidMessage, match="frame 'odom'"):
+        wrench_from_raw(serialize_message(msg), "torque_cmd", "base_link")
+    msg.wrench.force.x = float("inf")
+    with pytest.raises(InvalidMessage, match="NaN or Inf"):
+        wrench_from_raw(serialize_message(msg), "force_cmd", "odom")
+    with pytest.raises(InvalidMessage, match="truncated|malformed|deserialized"):
+        wrench_from_raw(serialize_message(msg)[:30], "force_cmd", "odom")

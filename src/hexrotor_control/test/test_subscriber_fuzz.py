@@ -138,6 +138,12 @@ def wrench(draw) -> WrenchStamped:
 
 
 @st.composite
+def wrench_bytes(draw) -> bytes:
+    """A wrench as the allocator takes it (raw): serialized, or truncated / corrupted / random bytes."""
+    return mangle(draw, serialize_message(draw(wrench())))
+
+
+@st.composite
 def joint_state(draw) -> JointState:
     msg = JointState()
     msg.header.stamp.sec, msg.header.stamp.nanosec = draw(stamps)
@@ -214,7 +220,7 @@ def test_controller_subscribers_survive_fuzz_and_answer_within_the_envelope(rclp
         node.destroy_node()
 
 
-ALLOCATOR_INPUTS = {"odom": odometry_bytes(), "force_cmd": wrench(), "torque_cmd": wrench(), "rotor_state": joint_state()}
+ALLOCATOR_INPUTS = {"odom": odometry_bytes(), "force_cmd": wrench_bytes(), "torque_cmd": wrench_bytes(), "rotor_state": joint_state()}
 
 
 @pytest.mark.parametrize("topic", sorted(ALLOCATOR_INPUTS))
@@ -232,8 +238,8 @@ def test_allocator_subscribers_survive_fuzz_and_command_within_limits(rclpy_cont
     def valid_sample() -> None:
         stamp = clock.next()
         node._on_odom(serialize_message(odom_to_msg(stamp, HOVERING)))
-        node._on_wrench(wrench_to_msg(stamp, "odom", hover_force, np.zeros(3)), "force_cmd")
-        node._on_wrench(wrench_to_msg(stamp, "base_link", np.zeros(3), np.zeros(3)), "torque_cmd")
+        node._on_wrench(serialize_message(wrench_to_msg(stamp, "odom", hover_force, np.zeros(3))), "force_cmd")
+        node._on_wrench(serialize_message(wrench_to_msg(stamp, "base_link", np.zeros(3), np.zeros(3))), "torque_cmd")
 
     @FUZZ
     @given(ALLOCATOR_INPUTS[topic])

@@ -3,8 +3,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hexrotor_control.model import frames
 from hexrotor_control.model.airframe import load_airframe
-from hexrotor_control.model.params import default_airframe_path
+from hexrotor_control.model.effectiveness import ForwardModel
+from hexrotor_control.model.params import airframe_path, default_airframe_path
 from hexrotor_sim.dynamics import Simulator
 from hexrotor_sim.sim_config import RotorFailure, SimulationConfig
 from rk4_scenarios import REFERENCE, one_steps, scenarios
@@ -38,3 +40,29 @@ def test_the_compiled_loop_equals_step_by_step() -> None:
     for _ in range(50):
         np.testing.assert_array_equal(looped.advance(command, 0.005).to_vector(), stepped.advance(command, 0.005).to_vector())
     assert looped.time == stepped.time
+
+
+@pytest.mark.parametrize("name", ["paper_hexrotor", "paper_hexrotor_variable_pitch"])
+def test_the_kernels_scalar_twins_equal_the_models_they_repeat(name: str) -> None:
+    """The kernel writes the forward model (eq. 26 / 39), R(q) and eq. 71 out in scalars (numba cannot call
+    the numpy versions cheaply): pinned here to ForwardModel.wrench, frames.rotation_matrix and
+    frames.quat_multiply."""
+    airframe = load_airframe(airframe_path(name))
+    model = ForwardModel(airframe)
+    rng = np.random.default_rng(5)
+    gravity, mass = airframe.gravity, airframe.mass
+    for _ in range(100):
+        rotor = rng.uniform(airframe.command_min, airframe.command_max)
+        np.testing.assert_allclose(
+            rk4_kernel._forward_wrench(model.matrix, model.reaction, model.offset, model.variable_pitch, rotor),
+            model.wrench(rotor), rtol=1e-12, atol=1e-9)
+        q = rng.normal(size=4) * rng.uniform(0.9, 1.1)  # a stage's not-quite-unit quaternion
+        omega, force = rng.normal(size=3), rng.normal(size=3) * 20.0
+        y = np.concatenate([np.zeros(3), rng.normal(size=3), q, omega])
+        constants = np.concatenate([force, np.zeros(6)])
+        derivative = rk4_kernel._derivative(y, constants, np.zeros(3), np.zeros(3), 0.0, mass, gravity,
+                                            airframe.inertia, np.linalg.inv(airframe.inertia))
+        np.testing.assert_allclose(derivative[3:6], frames.rotation_matrix(q) @ force / mass - [0.0, 0.0, gravity],
+                                   rtol=0.0, atol=1e-12)  # eq. 52 in ENU
+        np.testing.assert_allclose(derivative[6:10], 0.5 * frames.quat_multiply(q, np.append(omega, 0.0)),
+                                   rtol=0.0, atol=1e-12)  # eq. 71

@@ -48,7 +48,7 @@ from hexrotor_control.nodes.convert import (
     rotor_command_to_msg,
     rotor_state_from_msg,
     stamp_ns,
-    wrench_from_msg,
+    wrench_from_raw,
 )
 from hexrotor_control.safety.config import (
     FailsafeConfig,
@@ -86,8 +86,8 @@ class AllocatorNode(Node):
         self._status_pub = self.create_publisher(AllocationStatus, "allocation/status", STATUS_QOS)
         self.create_subscription(Odometry, "odom", self._on_odom, STREAM_QOS, raw=True)  # read by nodes.cdr
         for topic in ("force_cmd", "torque_cmd"):
-            self.create_subscription(WrenchStamped, topic, lambda msg, topic=topic: self._on_wrench(msg, topic),
-                                     STREAM_QOS)
+            self.create_subscription(WrenchStamped, topic, lambda raw, topic=topic: self._on_wrench(raw, topic),
+                                     STREAM_QOS, raw=True)
         self.create_subscription(JointState, "rotor_state", self._on_rotor_state, STREAM_QOS)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._waiting_logged = steady_now()  # the first "still waiting" line after WAITING_LOG_PERIOD
@@ -110,11 +110,11 @@ class AllocatorNode(Node):
         if parsed is not None:
             self._publish(self.supervisor.odometry(steady_now(), *parsed))
 
-    def _on_wrench(self, msg: WrenchStamped, topic: str) -> None:
+    def _on_wrench(self, raw: bytes, topic: str) -> None:
         """force_cmd (world force, frame ``world_frame``) or torque_cmd (body torque, ``body_frame``)."""
         force = topic == "force_cmd"
         frame = self.settings.world_frame if force else self.settings.body_frame
-        parsed = parse_or_reject(self, lambda: wrench_from_msg(msg, topic, frame), topic, KEEPING)
+        parsed = parse_or_reject(self, lambda: wrench_from_raw(raw, topic, frame), topic, KEEPING)
         if parsed is not None:
             stamp, force_value, torque_value = parsed
             self._publish(self.supervisor.wrench(steady_now(), topic, stamp, force_value if force else torque_value))

@@ -5,7 +5,7 @@ trajectory setpoints, ``hexrotor_msgs/RotorCommand``, ``hexrotor_msgs/Allocation
 simulator's ``rotor_state``, ``/clock`` and status. ``nav_msgs/Odometry`` follows REP-105: pose in ``odom`` (ENU),
 twist in the child frame ``base_link`` — so the linear velocity on the wire is body-axes and is
 rotated to world here. Quaternions on the wire and in the core are both x, y, z, w (body ->
-world): no reordering. Odometry is read from its serialized bytes where the nodes take it raw (:mod:`.cdr`, the same checks). Every ``*_from_msg`` validates (finite numbers, unit quaternion, frame
+world): no reordering. Odometry and wrenches are read from their serialized bytes where the nodes take them raw (:mod:`.cdr`, the same checks). Every ``*_from_msg`` validates (finite numbers, unit quaternion, frame
 ids: an empty frame id means the expected one, any other is refused) and raises
 :class:`InvalidMessage` with a reason, which the node logs (rate-limited) and drops.
 """
@@ -26,7 +26,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 from hexrotor_control.model.airframe import Airframe
 from hexrotor_control.model.frames import normalize_quaternion, rotate_vector, setpoint_quaternion, world_to_body
 from hexrotor_control.model.state import VehicleState
-from hexrotor_control.nodes.cdr import OdometryFields, read_odometry
+from hexrotor_control.nodes.cdr import OdometryFields, WrenchFields, read_odometry, read_wrench_stamped
 from hexrotor_msgs.msg import AllocationStatus, RotorCommand
 
 WORLD_FRAME = "odom"
@@ -144,11 +144,29 @@ def odom_to_msg(ns: int, state: VehicleState, msg: Odometry | None = None) -> Od
 
 def wrench_from_msg(msg: WrenchStamped, name: str, frame: str | None = None) -> tuple[int, np.ndarray, np.ndarray]:
     """(stamp_ns, force, torque) of a WrenchStamped, validated (and its frame, if ``frame`` is given)."""
+    f, t = msg.wrench.force, msg.wrench.torque
+    return _wrench(WrenchFields(stamp_ns(msg.header.stamp), msg.header.frame_id, (f.x, f.y, f.z), (t.x, t.y, t.z)),
+                   name, frame)
+
+
+def wrench_from_raw(raw: bytes, name: str, frame: str | None = None) -> tuple[int, np.ndarray, np.ndarray]:
+    """:func:`wrench_from_msg` of a serialized WrenchStamped (:func:`~hexrotor_control.nodes.cdr.read_wrench_stamped`
+    when it is classic CDR); the same checks."""
+    try:
+        fields = read_wrench_stamped(raw)
+    except ValueError as exc:
+        raise InvalidMessage(str(exc)) from None
+    if fields is None:
+        return wrench_from_msg(deserialize(raw, WrenchStamped), name, frame)
+    return _wrench(fields, name, frame)
+
+
+def _wrench(fields: WrenchFields, name: str, frame: str | None) -> tuple[int, np.ndarray, np.ndarray]:
     if frame is not None:
-        check_frame(name, msg.header.frame_id, frame)
-    force = _finite(f"{name} force", vector(msg.wrench.force))
-    torque = _finite(f"{name} torque", vector(msg.wrench.torque))
-    return stamp_ns(msg.header.stamp), force, torque
+        check_frame(name, fields.frame_id, frame)
+    force = _finite(f"{name} force", np.array(fields.force, dtype=float))
+    torque = _finite(f"{name} torque", np.array(fields.torque, dtype=float))
+    return fields.stamp_ns, force, torque
 
 
 def wrench_to_msg(ns: int, frame: str, force: np.ndarray, torque: np.ndarray) -> WrenchStamped:
