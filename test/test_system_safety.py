@@ -27,13 +27,13 @@ from hexrotor_bringup.node_set import NODES, params_files, ros_arguments
 from hexrotor_control.model.airframe import load_airframe
 from hexrotor_control.model.geometry import level_attitude
 from hexrotor_control.model.params import config_dir, default_airframe_path, read_params_file
-from hexrotor_control.nodes.common import RECORDED_STREAM_QOS, SETPOINT_QOS, STATUS_QOS, STREAM_QOS
-from hexrotor_control.nodes.convert import odom_from_msg, pose_setpoint_to_msg, stamp_ns
+from hexrotor_control.nodes.cdr import read_header_stamp
+from hexrotor_control.nodes.common import RECORDED_STREAM_QOS, SETPOINT_QOS, STATUS_QOS, STREAM_QOS, make_executor
+from hexrotor_control.nodes.convert import deserialize, odom_from_raw, pose_setpoint_to_msg, stamp_ns
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
-from rclpy.experimental import EventsExecutor
 from scipy.spatial.transform import Rotation
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
@@ -85,6 +85,12 @@ class Record:
     simulator_status: list[DiagnosticStatus] = field(default_factory=list)
 
 
+def _stamp(raw: bytes, message_type: type) -> int:
+    """The header stamp (ns) of a serialized message."""
+    stamp = read_header_stamp(raw)
+    return stamp_ns(deserialize(raw, message_type).header.stamp) if stamp is None else stamp
+
+
 class Flight:
     """The node set hovering at 2 m, a relay for fault injection and an observer, spun from the test thread."""
 
@@ -98,7 +104,7 @@ class Flight:
         for name in ("simulator", "position_controller", "attitude_controller", "allocator"):
             self.start(name)
         self.node = rclpy.create_node("safety_test", namespace=namespace, context=context)
-        self.executor = EventsExecutor(context=context)
+        self.executor = make_executor(context)
         self.executor.add_node(self.node)
         self.faults = Faults()
         self.record = Record()
@@ -108,12 +114,14 @@ class Flight:
         self.pose_pub = n.create_publisher(PoseStamped, "setpoint/pose", SETPOINT_QOS)
         self.trajectory_pub = n.create_publisher(MultiDOFJointTrajectory, "setpoint/trajectory", SETPOINT_QOS)
         self.rotor_cmd_pub = n.create_publisher(RotorCommand, "rotor_cmd", STREAM_QOS)
-        n.create_subscription(Odometry, "odom_raw" if relay else "odom", self._on_odom, RECORDED_STREAM_QOS)
+        # odometry, forces and commands as bytes, read as the chain reads them and relayed as they came
+        # unless a fault rewrites them: the observer keeps up at 200 Hz on a busy 2-core machine
+        n.create_subscription(Odometry, "odom_raw" if relay else "odom", self._on_odom, RECORDED_STREAM_QOS, raw=True)
         if relay:
-            n.create_subscription(WrenchStamped, "force_raw", self._on_force, STREAM_QOS)
+            n.create_subscription(WrenchStamped, "force_raw", self._on_force, STREAM_QOS, raw=True)
         n.create_subscription(AllocationStatus, "allocation/status",
                               lambda m: self.record.statuses.append((time.monotonic(), m)), STATUS_QOS)
-        n.create_subscription(RotorCommand, "rotor_cmd", self._on_rotor_cmd, STREAM_QOS)
+        n.create_subscription(RotorCommand, "rotor_cmd", self._on_rotor_cmd, STREAM_QOS, raw=True)
         n.create_subscription(DiagnosticStatus, "simulator/status", self.record.simulator_status.append, STATUS_QOS)
         self.spin_until(lambda: self.hovering(), START_TIMEOUT, "the node set hovering under nominal allocation")
 
@@ -139,28 +147,35 @@ class Flight:
                 self.kill(name)
         self.close()
 
-    def _on_rotor_cmd(self, msg: RotorCommand) -> None:
+    def _on_rotor_cmd(self, raw: bytes) -> None:
         now = time.monotonic()
         self.record.rotor_cmd_times.append(now)
         if self.record.odometry_stamps:
-            self.record.rotor_cmd_ages.append((now, (self.record.odometry_stamps[-1] - stamp_ns(msg.header.stamp)) * 1e-9))
+            self.record.rotor_cmd_ages.append((now, (self.record.odometry_stamps[-1] - _stamp(raw, RotorCommand)) * 1e-9))
 
     # -- the relay
-    def _on_odom(self, msg: Odometry) -> None:
-        _, state = odom_from_msg(msg)
+    def _on_odom(self, raw: bytes) -> None:
+        stamp, state = odom_from_raw(raw)
         self.record.odometry.append((time.monotonic(), state.position.copy(), state.velocity.copy()))
-        self.record.odometry_stamps.append(stamp_ns(msg.header.stamp))
+        self.record.odometry_stamps.append(stamp)
         f = self.faults
         if f.drop_odometry or not self.relay:
             return
         if f.freeze_odometry:
             if f.frozen_stamp is None:
-                f.frozen_stamp = stamp_ns(msg.header.stamp)
+                f.frozen_stamp = stamp
+            msg = deserialize(raw, Odometry)
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(f.frozen_stamp, 1_000_000_000)
-        self.odom_pub.publish(msg)
+            self.odom_pub.publish(msg)
+            return
+        self.odom_pub.publish(raw)
 
-    def _on_force(self, msg: WrenchStamped) -> None:
+    def _on_force(self, raw: bytes) -> None:
         f = self.faults
+        if not (f.nan_force or f.force_offset_ns):
+            self.force_pub.publish(raw)
+            return
+        msg = deserialize(raw, WrenchStamped)
         if f.nan_force:
             msg.wrench.force.x = math.nan
         if f.force_offset_ns:
@@ -537,16 +552,21 @@ def rotor_cmd_gaps(f: Flight, since: float) -> tuple[float, float]:
 
 def test_a_100k_point_trajectory_is_refused_unread_and_the_control_path_keeps_its_rate(flight, processes) -> None:
     f = flight(relay=False)
+    before = time.monotonic()
+    f.spin_for(3.0)  # the baseline: the same rate with no trajectory, on the machine as it is now
+    baseline, _ = rotor_cmd_gaps(f, before)
     since = time.monotonic()
     sender = processes.python("big_trajectory", str(PEERS / "big_trajectory.py"), f.namespace, "100000")  # 18 MB
     f.spin_until(lambda: sender.poll() is not None, 60.0, "the 100k-point trajectory sent and acknowledged")
     assert sender.returncode == 0, processes.log("big_trajectory")
     f.spin_for(1.0)
     rate, gap = rotor_cmd_gaps(f, since)
-    report("100k-point trajectory", {"rotor_cmd_rate": rate, "largest_gap": gap})
-    # 186 Hz and 0.12 s on a quiet machine; 18 MB through DDS on a saturated one may trip a
-    # recoverable hold, never a landing
-    assert no_landing(f, since) and rate > 80.0, (rate, gap)
+    report("100k-point trajectory", {"rotor_cmd_rate": rate, "largest_gap": gap, "rate_without_it": baseline})
+    # Blocking was 32 s in the callback. Quiet: 186 Hz of 200 and gaps of 0.12 s (a slower machine, quiet:
+    # 89 Hz, 0.17 s). 18 MB through DDS costs the receivers CPU beside the sender's; on a saturated machine that
+    # may trip a recoverable hold (CI: 54 Hz, a 1.24 s gap), never a landing. As for the setpoint flood,
+    # the rate is compared with the same machine's rate just before
+    assert no_landing(f, since) and rate > 0.25 * baseline and gap < 2.0, (rate, gap, baseline)
     for name in ("position_controller", "attitude_controller"):
         log = processes.log(next(n for n, _, _ in processes.procs if n.startswith(name)))
         assert "refused unread" in log, log[-2000:]

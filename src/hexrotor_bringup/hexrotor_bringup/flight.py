@@ -25,10 +25,12 @@ from hexrotor_control.model.airframe import load_airframe
 from hexrotor_control.model.geometry import level_attitude
 from hexrotor_control.model.params import airframe_path
 from hexrotor_control.model.state import VehicleState
-from hexrotor_control.nodes.common import RECORDED_STREAM_QOS, SETPOINT_QOS
+from hexrotor_control.nodes.cdr import read_header_stamp
+from hexrotor_control.nodes.common import RECORDED_STREAM_QOS, SETPOINT_QOS, make_executor
 from hexrotor_control.nodes.convert import (
     TrajectoryPoint,
-    odom_from_msg,
+    deserialize,
+    odom_from_raw,
     pose_setpoint_to_msg,
     rotor_state_from_msg,
     stamp_ns,
@@ -133,19 +135,27 @@ def fly_plan(plan: NodeSetPlan, namespace: str, log, mode: str = "lockstep",
     context = rclpy.context.Context()
     rclpy.init(context=context)
     node = rclpy.create_node("flight", namespace=namespace, context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor = make_executor(context)
     executor.add_node(node)
     samples: dict[int, VehicleState] = {}  # by stamp, the first copy kept
+    newest = {"odom": -1, "rotor_state": -1}  # the latest stamp of each stream (ns)
 
-    def on_odom(msg: Odometry) -> None:
-        stamp, state = odom_from_msg(msg)
+    def on_odom(raw: bytes) -> None:  # read from its bytes, as the chain does: this observer keeps up at 200 Hz
+        stamp, state = odom_from_raw(raw)
+        newest["odom"] = max(newest["odom"], stamp)
         if samples.setdefault(stamp, state) is state and progress is not None:
             progress(stamp * 1e-9)
 
-    node.create_subscription(Odometry, "odom", on_odom, RECORDED_STREAM_QOS)
-    rotors: dict[int, np.ndarray] = {}  # actual rotor states (rad/s, or pitch rad)
-    node.create_subscription(JointState, "rotor_state", lambda m: rotors.setdefault(
-        stamp_ns(m.header.stamp), rotor_state_from_msg(m, airframe)), RECORDED_STREAM_QOS)
+    node.create_subscription(Odometry, "odom", on_odom, RECORDED_STREAM_QOS, raw=True)
+    rotors: dict[int, bytes] = {}  # serialized rotor states by stamp: the first and the last are read
+
+    def on_rotor_state(raw: bytes) -> None:
+        stamp = read_header_stamp(raw, "rotor_state")
+        stamp = stamp_ns(deserialize(raw, JointState).header.stamp) if stamp is None else stamp
+        newest["rotor_state"] = max(newest["rotor_state"], stamp)
+        rotors.setdefault(stamp, raw)
+
+    node.create_subscription(JointState, "rotor_state", on_rotor_state, RECORDED_STREAM_QOS, raw=True)
     pose_pub = node.create_publisher(PoseStamped, "setpoint/pose", SETPOINT_QOS)
     trajectory_pub = node.create_publisher(MultiDOFJointTrajectory, "setpoint/trajectory", SETPOINT_QOS)
     odom_readers = CHAIN_ODOM_READERS + 1 + (1 if recorder else 0)  # + this observer (+ the recorder)
@@ -168,12 +178,12 @@ def fly_plan(plan: NodeSetPlan, namespace: str, log, mode: str = "lockstep",
         last = round(plan.duration * 1e9)  # the simulator's last stamp: the flight is over once it is here
 
         def reached_end() -> bool:
-            return bool(samples) and max(samples) >= last and bool(rotors) and max(rotors) >= last
+            return newest["odom"] >= last and newest["rotor_state"] >= last
 
         deadline = time.monotonic() + 120.0 + 20.0 * plan.duration
         while not reached_end() and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-            now = max(samples) * 1e-9 if samples else 0.0
+            now = max(newest["odom"], 0) * 1e-9
             while changes and changes[0].time <= now:
                 outcome.parameter_results.append(_set_parameter(node, executor, namespace, changes.pop(0)))
             if _died(started):
@@ -203,12 +213,18 @@ def fly_plan(plan: NodeSetPlan, namespace: str, log, mode: str = "lockstep",
     stamps = sorted(samples)
     states = [samples[s] for s in stamps]
     outcome.trace = {
-        "rotor_start": rotors[min(rotors)] if rotors else None, "rotor_end": rotors[max(rotors)] if rotors else None,
+        "rotor_start": _rotor_state(rotors[min(rotors)], airframe) if rotors else None,
+        "rotor_end": _rotor_state(rotors[max(rotors)], airframe) if rotors else None,
         "rotor_unit": "rad" if airframe.rotor_kind == "variable_pitch" else "rad/s",
         "time": np.array(stamps) * 1e-9, "position": np.array([s.position for s in states]),
         "velocity": np.array([s.velocity for s in states]), "attitude": np.array([s.attitude for s in states]),
         "angular_velocity": np.array([s.angular_velocity for s in states]), "target_attitude": plan.pose[1]}
     return outcome
+
+
+def _rotor_state(raw: bytes, airframe) -> np.ndarray:
+    """The actual rotor states (rad/s, or pitch rad) of a serialized rotor_state."""
+    return rotor_state_from_msg(deserialize(raw, JointState), airframe)
 
 
 def _deliver_setpoints(plan: NodeSetPlan, executor, pose_pub, trajectory_pub, started, readers: int) -> None:

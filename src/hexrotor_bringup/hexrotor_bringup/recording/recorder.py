@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import rclpy
-from hexrotor_control.nodes.common import RECORDED_STREAM_QOS, SETPOINT_QOS
+from hexrotor_control.nodes.common import RECORDED_STREAM_QOS, SETPOINT_QOS, make_executor
 from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
@@ -398,9 +398,7 @@ def run_recorder(options: RecordOptions, stop: threading.Event | None = None,
 
 
 def _spin(node: RecorderNode, context: Any, stop: threading.Event, duration: float | None) -> None:
-    from rclpy.experimental import EventsExecutor
-
-    executor = EventsExecutor(context=context)
+    executor = make_executor(context)
     executor.add_node(node)
     if node.wanted is None:
         node.log(f"recording to {node.writer.path}: the {len(node.subscribed)} vehicle topics of {node.get_namespace()}"

@@ -3,8 +3,8 @@ straight from its CDR bytes.
 
 rclpy's deserialization builds the whole Python message (for odometry two 36-element covariance
 arrays and a dozen nested objects, ~55 us; a wrench ~23 us); the nodes need a few numbers and the
-frame ids, several times per control period. :func:`read_odometry` and :func:`read_wrench_stamped`
-read them with ``struct`` from classic CDR (XCDR1, either byte order: what rmw_fastrtps writes);
+frame ids, several times per control period. :func:`read_odometry`, :func:`read_wrench_stamped`
+(and :func:`read_header_stamp`, of any message that starts with a header) read them with ``struct`` from classic CDR (XCDR1, either byte order: what rmw_fastrtps writes);
 any other encoding returns None and the caller deserializes. A malformed buffer raises
 :class:`ValueError`. Layout (after the 4-byte encapsulation header, alignment counted from its
 end): header (stamp: int32 sec, uint32 nanosec; frame_id: uint32 length incl. NUL + bytes); then
@@ -63,6 +63,12 @@ def read_wrench_stamped(raw: bytes) -> WrenchFields | None:
         raise ValueError("wrench: truncated message")
     values = struct.unpack_from(order + "6d", body, at)
     return WrenchFields(stamp, frame_id, values[:3], values[3:])
+
+
+def read_header_stamp(raw: bytes, what: str = "message") -> int | None:
+    """The header stamp (ns) of any serialized stamped message; None if not classic CDR; ValueError if malformed."""
+    header = _header(raw, what)
+    return None if header is None else header[2]
 
 
 def _header(raw: bytes, what: str) -> tuple[memoryview, str, int, str, int] | None:

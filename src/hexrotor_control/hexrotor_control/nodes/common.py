@@ -104,13 +104,25 @@ def parse_or_reject(node: Node, parse: Callable[[], T], what: str, consequence: 
         return None
 
 
+def make_executor(context: Any) -> Any:
+    """The executor every node and tool spins: EventsExecutor (lower latency and CPU per message than
+    SingleThreadedExecutor, docs/architecture.md), spun with ``spin_once`` (see :func:`node_main`)."""
+    try:
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    except ImportError:  # pragma: no cover - older rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor(context=context)
+
+
 def node_main(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Run one node until Ctrl-C/SIGTERM (or the node shuts its context); exit status 0.
 
     Bad configuration (ValueError/OSError while building the node) -> one line on stderr, 2.
-    Spins EventsExecutor (lower latency and CPU than SingleThreadedExecutor, docs/architecture.md) with a
-    ``spin_once`` loop: in the Jazzy rclpy wheels (7.1.6) ``EventsExecutor.spin()`` runs no
-    timers and ignores SIGINT/SIGTERM (it busy-loops at 100 % CPU). The signals are handled
+    Spins :func:`make_executor`'s EventsExecutor with a ``spin_once`` loop: in the Jazzy rclpy wheels
+    (7.1.6) ``EventsExecutor.spin()`` runs no timers and ignores SIGINT/SIGTERM (it busy-loops at 100 % CPU). The signals are handled
     here, not by rclpy's handler, so the loop ends between callbacks and the node is destroyed
     before the context: no callback ever runs against a shut-down context.
     """
@@ -121,14 +133,7 @@ def node_main(node_factory: Callable[[], Node], args: list[str] | None = None) -
     status = 0
     try:
         node = node_factory()
-        try:
-            from rclpy.experimental import EventsExecutor
-
-            executor = EventsExecutor(context=node.context)
-        except ImportError:  # pragma: no cover - older rclpy
-            from rclpy.executors import SingleThreadedExecutor
-
-            executor = SingleThreadedExecutor(context=node.context)
+        executor = make_executor(node.context)
         executor.add_node(node)
         while not stop.is_set() and node.context.ok():
             executor.spin_once(timeout_sec=0.1)
