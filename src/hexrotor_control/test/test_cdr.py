@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import WrenchStamped
 from hexrotor_control.model.state import VehicleState
-from hexrotor_control.nodes.cdr import read_odometry, read_wrench_stamped
+from hexrotor_control.nodes.cdr import read_header_stamp, read_odometry, read_wrench_stamped
 from hexrotor_control.nodes.convert import (
     InvalidMessage,
     odom_from_msg,
@@ -20,6 +20,7 @@ from hexrotor_control.nodes.convert import (
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
 from rclpy.serialization import serialize_message
 
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
@@ -43,6 +44,19 @@ def test_read_odometry_equals_rclpys_deserialization(sec, nanosec, frame, child,
     assert fields.stamp_ns == sec * 1_000_000_000 + nanosec
     assert (fields.frame_id, fields.child_frame_id) == (frame, child)
     assert list(fields.position + fields.orientation + fields.linear + fields.angular) == values
+
+
+@settings(max_examples=200, deadline=None)
+@given(sec=st.integers(-2**31, 2**31 - 1), nanosec=st.integers(0, 999_999_999), frame=frames,
+       names=st.lists(frames, max_size=6), values=st.lists(finite, max_size=6))
+def test_read_header_stamp_of_any_stamped_message(sec, nanosec, frame, names, values) -> None:
+    msg = JointState(name=names, position=values, velocity=values[::-1])
+    msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = sec, nanosec, frame
+    raw = serialize_message(msg)
+    assert read_header_stamp(raw) == sec * 1_000_000_000 + nanosec
+    assert read_header_stamp(b"\x00\x20" + raw[2:]) is None  # not classic CDR: left to rclpy
+    with pytest.raises(ValueError, match="truncated"):
+        read_header_stamp(raw[:10], "rotor_state")
 
 
 def test_big_endian_cdr_is_read_and_other_encodings_are_left_to_rclpy() -> None:
